@@ -21,11 +21,13 @@ Array shapes: B animals, F frames, S = 2 sides (l, r), J rig joints, K keys.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, fields, replace
 from typing import Sequence
 
 import numpy as np
 
+from zoomorph._quat import quat_from_matrix
 from zoomorph.gait.ik import circle_circle, two_bone_ik
 from zoomorph.gait.interp import PeriodicPchip, hermite
 from zoomorph.gait.params import ANGLE, NAME, WalkParams
@@ -34,6 +36,20 @@ from zoomorph.skeleton.topology import JOINT, JOINT_PARENTS, JOINTS
 
 J = len(JOINTS)
 SIDES = ("l", "r")
+
+
+def _load_kernels():
+    """The compiled kernels (numba), or None where numba is missing or ZOOMORPH_KERNEL=numpy."""
+    if os.environ.get("ZOOMORPH_KERNEL", "").strip().lower() == "numpy":
+        return None
+    try:
+        from zoomorph.gait import _kernels
+    except ImportError:  # numba not installed: the numpy generator does the same work
+        return None
+    return _kernels
+
+
+KERNEL_NAMES = ("auto", "numba", "numpy")
 HIND = ("hip", "knee", "ankle", "mtp", "toe_tip")
 FORE = ("scapula_end", "shoulder", "elbow", "wrist", "mcp", "fingertip")
 _HIND_IDX = np.array([[JOINT[f"{n}_{s}"] for n in HIND] for s in SIDES])  # (S, 5)
@@ -336,8 +352,8 @@ class WalkResult:
     times: np.ndarray  # (B, F) seconds
     phase: np.ndarray  # (B, F)
     positions: np.ndarray  # (B, F, J, 3) world
-    R_world: np.ndarray  # (B, F, J, 3, 3)
-    R_local: np.ndarray  # (B, F, J, 3, 3)
+    q_world: np.ndarray  # (B, F, J, 4) world rotations, quaternions x y z w (w >= 0)
+    q_local: np.ndarray  # (B, F, J, 4) rotations in the parent frame
     t_local: np.ndarray  # (B, F, J, 3) local translations (parent frame)
     contacts: np.ndarray  # (B, F, 4) bool, FEET order
     targets: np.ndarray  # (B, F, 4, 3) toe/fingertip targets (world)
@@ -365,9 +381,19 @@ class WalkGenerator:
     ``(B, S, ...)`` with S = 2 (left, right).
     """
 
-    def __init__(self, skeletons: Sequence[Skeleton], params: Sequence[WalkParams], travel: bool = True):
+    def __init__(self, skeletons: Sequence[Skeleton], params: Sequence[WalkParams], travel: bool = True,
+                 kernel: str = "auto"):
+        """kernel: "auto" (compiled kernels when numba is installed), "numba" or "numpy" (the
+        reference implementation; both give the same walk to ~1e-12 m)."""
         if len(skeletons) != len(params):
             raise ValueError("one walk parameter set per skeleton")
+        if kernel not in KERNEL_NAMES:
+            raise ValueError(f"kernel must be one of {', '.join(KERNEL_NAMES)}, got {kernel!r}")
+        k = None if kernel == "numpy" else _load_kernels()
+        if kernel == "numba" and k is None:
+            raise ValueError("kernel='numba' needs numba (pip install 'zoomorph[fast]') and ZOOMORPH_KERNEL unset")
+        self._k = k
+        self.kernel = "numba" if k is not None else "numpy"
         self.skeletons = list(skeletons)
         self.params = list(params)
         self.travel = travel
@@ -396,6 +422,9 @@ class WalkGenerator:
                                    rest[:, [J_["wrist_l"], J_["wrist_r"]], 1] - rest[:, [J_["fingertip_l"], J_["fingertip_r"]], 1],
                                    np.zeros((self.B, 2))], -1),
         }
+        self._beta = {}  # limb -> (B, S, 2) beta at contact / release (kept across subset rebuilds)
+        if self._k is not None:
+            self._pack_static()
         self._keys()
         self.lowered = self._lower_girdles()
 
@@ -414,22 +443,18 @@ class WalkGenerator:
         total = np.zeros((self.B, 2))
         self.head_raised = np.zeros(self.B)
         clear = 0.02 * self.rig.hip_height
+        active = np.arange(self.B)  # animals whose keys changed since the last probe
         for it in range(iterations):
-            dh, df, body = self._reach_deficit()
-            rest = self.rig.rest
-            head = body["neck"] + _mv(body["R_neck"], (rest[:, JOINT["head"]] - rest[:, JOINT["neck"]])[:, None])
-            low = head[..., 2]
-            for n in ("brain", "snout"):
-                pt = head + _mv(body["R_head"], (rest[:, JOINT[n]] - rest[:, JOINT["head"]])[:, None])
-                low = np.minimum(low, pt[..., 2])
-            dhead = np.maximum(clear - low.min(-1), 0.0)
+            dh, df, low = self._reach_deficit(active)
+            dhead = np.maximum(clear - low, 0.0)
             # Converged when what is left is within the probe's safety margin (the beta keys are
             # picked from discrete candidates, so the deficit can hover at a millimetre or two).
             tol_h = 1.5e-3 * (self.rig.lengths_hind[:, 0] + self.rig.lengths_hind[:, 1])
             tol_f = 1.5e-3 * (self.rig.lengths_fore[:, 1] + self.rig.lengths_fore[:, 2])
             dh = np.where(dh > tol_h if it else dh > 0, dh, 0.0)
             df = np.where(df > tol_f if it else df > 0, df, 0.0)
-            if not (np.any(dh > 0) or np.any(df > 0) or np.any(dhead > 0)):
+            changed = (dh > 0) | (df > 0) | (dhead > 0)
+            if not np.any(changed):
                 break
             # Lowering one girdle pitches the trunk and moves the other by a fraction; the loop
             # settles in a couple of rounds.
@@ -443,7 +468,10 @@ class WalkGenerator:
             self.p["head_up"] = self.p["head_up"] + hstep
             self.p["head_down"] = self.p["head_down"] + hstep
             self.head_raised += hstep
-            self._keys()
+            # Only the animals that changed need new keys and a new probe: the others' keys and
+            # deficits stay what they were.
+            active = np.nonzero(changed)[0]
+            self._keys(active)
         if np.any(total > 0) or np.any(self.head_raised > 0):
             self.params = [
                 replace(prm, pelvis_up=float(self.p["pelvis_up"][b]), pelvis_down=float(self.p["pelvis_down"][b]),
@@ -480,7 +508,9 @@ class WalkGenerator:
         return dict(pz=pz, roll=roll, nz=nz, hz=hz, theta=theta, R_trunk=R_trunk, R_pelvis=R_pelvis,
                     sacrum=sac, spine=spine, neck=neck, R_neck=R_neck, R_head=R_head, scap_off=scap_off)
 
-    def _keys(self) -> None:
+    def _keys(self, sel: np.ndarray | None = None) -> None:
+        """(Re)build every key and interpolant; ``sel``: the animals whose parameters changed
+        (the compiled beta search runs only for them; None: all)."""
         p = self.p
         d = p["duty_factor"]
         # Pelvis (hind contacts) with its roll and the head (pelvis timing); neck (fore contacts).
@@ -501,7 +531,12 @@ class WalkGenerator:
         self.ip_body = PeriodicPchip(*self.kp)
         self.ip_neck = PeriodicPchip(*self.kn)
         self.ip_scap = PeriodicPchip(*self.ks)
+        self._sel = np.arange(self.B) if sel is None else np.asarray(sel, np.int64)
+        if self._k is not None:
+            self._pack_body()
         self._foot_keys()
+        if self._k is not None:
+            self._pack_feet()
 
     # ------------------------------------------------------------------ foot targets
     def _bcast(self, name, nd):
@@ -648,6 +683,14 @@ class WalkGenerator:
 
         wk, alpha, beta0: (B, 2) key phases, toe angles and the formula/rest beta.
         """
+        if self._k is not None:
+            out = self._beta.setdefault(limb, np.zeros((self.B, 2, 2)))
+            a = self.pk
+            self._k.search_beta(0 if limb == "hind" else 1, self._sel, np.ascontiguousarray(wk, float),
+                                np.ascontiguousarray(alpha, float), np.ascontiguousarray(beta0, float), _CANDIDATES,
+                                a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"],
+                                a["nc"], a["sx"], a["scc"], out)
+            return out.copy()
         rig = self.rig
         B = self.B
         C = _CANDIDATES.size
@@ -734,23 +777,46 @@ class WalkGenerator:
         beta = fk["ip_beta"](w) - pitch
         return self._chain(limb, body, alpha, beta, tgt)
 
-    def _reach_deficit(self, n: int = 96):
+    def _reach_deficit(self, active: np.ndarray, n: int = 96):
         """How far (m) pelvis and neck must come down so that every foot is reachable over the
-        cycle, probing n phases: (B,) hind, (B,) fore (zero for a walk that reaches), and the
-        body state at those phases."""
-        u = np.broadcast_to(np.arange(n) / n, (self.B, n))
-        body = self._body(u)
+        cycle, probing n phases: (B,) hind, (B,) fore (zero for a walk that reaches), and (B,)
+        the lowest point of the skull over the cycle. Only the animals ``active`` are probed
+        (the others get zeros and +inf)."""
+        B = self.B
+        rest, rig = self.rig.rest, self.rig
+        mask = np.zeros(B, bool)
+        mask[active] = True
+        if self._k is not None:
+            a = self.pk
+            top = np.zeros((B, 4, n, 3))
+            end = np.zeros((B, 4, n, 3))
+            lowest = np.full((B, n), np.inf)
+            self._k.probe(np.asarray(active, np.int64), n, a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"],
+                          a["bx"], a["bc"], a["nx"], a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"],
+                          top, end, lowest)
+            ends = {"hind": (top[:, :2], end[:, :2]), "fore": (top[:, 2:], end[:, 2:])}
+        else:
+            u = np.broadcast_to(np.arange(n) / n, (B, n))
+            body = self._body(u)
+            head = body["neck"] + _mv(body["R_neck"], (rest[:, JOINT["head"]] - rest[:, JOINT["neck"]])[:, None])
+            lowest = head[..., 2]
+            for nm in ("brain", "snout"):
+                pt = head + _mv(body["R_head"], (rest[:, JOINT[nm]] - rest[:, JOINT["head"]])[:, None])
+                lowest = np.minimum(lowest, pt[..., 2])
+            ends = {}
+            for limb in ("hind", "fore"):
+                w = np.mod(u[:, None, :] - self.phase[limb][:, :, None], 1.0)
+                tgt, pitch, _ = self._limb_targets(w, limb)
+                ch = self._limb_chain(limb, body, w, tgt, pitch)
+                ends[limb] = (ch["hip"], ch["ankle_goal"]) if limb == "hind" else (ch["shoulder"], ch["wrist_goal"])
         out = []
         for limb in ("hind", "fore"):
-            w = np.mod(u[:, None, :] - self.phase[limb][:, :, None], 1.0)
-            tgt, pitch, _ = self._limb_targets(w, limb)
-            ch = self._limb_chain(limb, body, w, tgt, pitch)
-            rest = self.rig.rest
+            top, end = ends[limb]
             if limb == "hind":
-                top, end, L = ch["hip"], ch["ankle_goal"], self.rig.lengths_hind[:, 0] + self.rig.lengths_hind[:, 1]
+                L = rig.lengths_hind[:, 0] + rig.lengths_hind[:, 1]
                 rest_d = np.linalg.norm(rest[:, JOINT["ankle_l"]] - rest[:, JOINT["hip_l"]], axis=-1)
             else:
-                top, end, L = ch["shoulder"], ch["wrist_goal"], self.rig.lengths_fore[:, 1] + self.rig.lengths_fore[:, 2]
+                L = rig.lengths_fore[:, 1] + rig.lengths_fore[:, 2]
                 rest_d = np.linalg.norm(rest[:, JOINT["wrist_l"]] - rest[:, JOINT["shoulder_l"]], axis=-1)
             # A margin below full reach covers frames between the probe phases; a leg that is
             # nearly straight at rest (elephants) keeps its rest extension as the probe limit.
@@ -758,8 +824,68 @@ class WalkGenerator:
             dxy = np.linalg.norm((end - top)[..., :2], axis=-1)
             room = np.sqrt(np.maximum(reach**2 - dxy**2, 0.0))
             need = (top[..., 2] - end[..., 2]) - room  # drop of the girdle that brings the foot in reach
-            out.append(np.maximum(need.max(axis=(1, 2)), 0.0))
-        return out[0], out[1], body
+            out.append(np.where(mask, np.maximum(need.max(axis=(1, 2)), 0.0), 0.0))
+        return out[0], out[1], np.where(mask, lowest.min(-1), np.inf)
+
+    # ------------------------------------------------------------------ kernel data
+    def _pack_static(self) -> None:
+        """Arrays of the rig and the walk for the compiled kernels (layout: gait/_kernels.py)."""
+        k, rig, p, B = self._k, self.rig, self.p, self.B
+        rest = np.ascontiguousarray(rig.rest, float)
+        frames = np.zeros((B, J, 3, 3))
+        pairs = [(a, b) for row in _HIND_IDX for a, b in zip(row[:-1], row[1:])]
+        pairs += [(a, b) for row in _FORE_IDX for a, b in zip(row[1:-1], row[2:])]
+        ia = np.array([a for a, _ in pairs])
+        ib = np.array([b for _, b in pairs])
+        e1 = _unit(rest[:, ib] - rest[:, ia])
+        lx = np.array([1.0, 0.0, 0.0])
+        e2 = _unit(lx - np.sum(lx * e1, -1, keepdims=True) * e1)
+        frames[:, ia] = np.stack([e1, e2, np.cross(e1, e2)], -2)  # rows e1, e2, e3
+        L = np.zeros((B, 2, 5))
+        L[:, 0, :4] = rig.lengths_hind
+        L[:, 1] = rig.lengths_fore
+        lat = np.stack([np.stack([rig.lat_toe, rig.lat_meta], -1), np.stack([rig.lat_finger, rig.lat_metacarpal], -1)], 1)
+        pole = np.stack([rig.pole_knee, rig.pole_elbow], 1)
+        offs = np.stack([self.off["hip"], self.off["scap"], self.off["scap_vec"], self.off["heel_hind"],
+                         self.off["heel_fore"]], 1)
+        sc = np.zeros((B, k.NSC))
+        cols = {
+            k.SWING_REST: rig.swing_rest, k.REST_WRIST: rig.rest_wrist, k.SHOULDER_Y: rig.shoulder_y,
+            k.TRI_H0: rig.tri_hind[:, 0], k.TRI_H1: rig.tri_hind[:, 1], k.TRI_F0: rig.tri_fore[:, 0],
+            k.TRI_F1: rig.tri_fore[:, 1], k.WIDTH_H: self.width["hind"], k.WIDTH_F: self.width["fore"],
+            k.DUTY: p["duty_factor"], k.STRIDE: p["stride"], k.CADENCE: p["cadence"], k.SPEED: p["speed"],
+            k.CENTRE_H: p["step_centre_hind"], k.CENTRE_F: p["step_centre_fore"],
+            k.HEIGHT_H: p["step_height_hind"], k.HEIGHT_F: p["step_height_fore"], k.HEAD_PITCH: p["head_pitch"],
+            k.SCAP_SWING: p["scapula_swing"], k.HEEL_PITCH: self.heel_pitch,
+            k.PH_HL: p["phase_hind_l"], k.PH_HR: p["phase_hind_r"], k.PH_FL: p["phase_fore_l"],
+            k.PH_FR: p["phase_fore_r"],
+        }
+        for i in range(4):
+            cols[k.RB0 + i] = rig.rest_bend[:, i]
+            cols[k.BS0 + i] = rig.bend_sign[:, i]
+        for c, v in cols.items():
+            sc[:, c] = v
+        c = np.ascontiguousarray
+        self.pk = dict(rest=rest, frames=frames, L=L, lat=c(lat, float), pole=c(pole, float), offs=c(offs, float), sc=sc)
+
+    def _pack_body(self) -> None:
+        c = np.ascontiguousarray
+        self.pk.update(bx=c(self.ip_body.x), bc=c(self.ip_body.coef), nx=c(self.ip_neck.x), nc=c(self.ip_neck.coef),
+                       sx=c(self.ip_scap.x), scc=c(self.ip_scap.coef))
+
+    def _pack_feet(self) -> None:
+        KF = 6
+        fx = np.zeros((self.B, 2, 2, 2, KF))
+        fc = np.zeros((self.B, 2, 2, 2, KF, 4))
+        fk = np.zeros((2, 2), np.int64)
+        for li, limb in enumerate(("hind", "fore")):
+            for ai, name in enumerate(("ip_alpha", "ip_beta")):
+                ip = self.foot[limb][name]
+                K = ip.x.shape[-1]
+                fx[:, li, ai, :, :K] = ip.x
+                fc[:, li, ai, :, :K] = ip.coef
+                fk[li, ai] = K
+        self.pk.update(fx=fx, fc=fc, fk=fk)
 
     # ------------------------------------------------------------------ helpers
     def _width(self, limb: str) -> np.ndarray:
@@ -777,6 +903,19 @@ class WalkGenerator:
             t = np.broadcast_to(t, (B, t.shape[0]))
         F = t.shape[1]
         u = np.mod(t * p["cadence"][:, None], 1.0)
+        keys = dict(pelvis=self.kp, neck=self.kn, scapula=self.ks, foot=self.foot)
+        if self._k is not None:
+            a = self.pk
+            tt = np.ascontiguousarray(t, float)
+            pos, t_local = np.empty((B, F, J, 3)), np.empty((B, F, J, 3))
+            q_local, q_world = np.empty((B, F, J, 4)), np.empty((B, F, J, 4))
+            contacts, reachable = np.empty((B, F, 4), bool), np.empty((B, F, 4), bool)
+            targets, pivots = np.empty((B, F, 4, 3)), np.empty((B, F, 4), np.int64)
+            self._k.evaluate(tt, self.travel, a["rest"], a["frames"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"],
+                             a["bx"], a["bc"], a["nx"], a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"],
+                             pos, q_local, q_world, t_local, contacts, targets, reachable, pivots)
+            return WalkResult(times=t, phase=u, positions=pos, q_world=q_world, q_local=q_local, t_local=t_local,
+                              contacts=contacts, targets=targets, reachable=reachable, pivot=pivots, keys=keys)
         body = self._body(u)
         pos = np.zeros((B, F, J, 3))
         Rw = np.zeros((B, F, J, 3, 3))
@@ -846,8 +985,8 @@ class WalkGenerator:
         ppos = pos[:, :, np.maximum(par, 0)]
         ppos[:, :, par < 0] = 0.0
         t_local = np.einsum("...ji,...j->...i", Rp, pos - ppos)
-        keys = dict(pelvis=self.kp, neck=self.kn, scapula=self.ks, foot=self.foot)
-        return WalkResult(times=t, phase=u, positions=pos, R_world=Rw, R_local=R_local, t_local=t_local,
+        return WalkResult(times=t, phase=u, positions=pos, q_world=quat_from_matrix(Rw),
+                          q_local=quat_from_matrix(R_local), t_local=t_local,
                           contacts=contacts, targets=targets, reachable=reachable, pivot=pivots, keys=keys)
 
 

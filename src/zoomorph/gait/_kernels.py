@@ -1,0 +1,736 @@
+"""Compiled kernels of the walk generator (numba), step for step the numpy code of
+:mod:`zoomorph.gait.generator`.
+
+The numpy generator is the specification: readable, vectorised over animals, frames and legs.
+These kernels compute the same numbers (tests hold them to 1e-9 m against it) without numpy's
+per-call overhead and temporaries, so one cycle takes well under a millisecond and a batch of
+animals runs on every core. Vectors are tuples of 3 floats, matrices tuples of 9 (row-major),
+so the inner loops allocate nothing.
+
+Array layout handed in by :meth:`WalkGenerator._pack` (B animals, J rig joints, S = 2 sides,
+limb 0 = hind, 1 = fore):
+
+* ``rest`` (B, J, 3) rest joint positions; ``frames`` (B, J, 3, 3) rest bone frames (rows
+  e1, e2, e3) of the limb joints;
+* ``L`` (B, 2, 5) bone lengths (hind: femur, tibia, metatarsus, toe, 0; fore: scapula,
+  humerus, radius, metacarpal, finger); ``lat`` (B, 2, S, 2) lateral components of the
+  (toe, metatarsus) / (finger, metacarpal); ``pole`` (B, 2, S, 3);
+* ``offs`` (B, 5, S, 3): hip from sacrum, scapula_end from spine, shoulder from
+  scapula_end, heel (hind), heel (fore) from the tip;
+* ``sc`` (B, NSC) scalars (column indices below);
+* interpolants: ``bx`` (B, 4), ``bc`` (B, 4, 3, 4) pelvis z / roll / head z; ``nx`` (B, 4),
+  ``nc`` (B, 4, 4) neck; ``sx`` (B, S, 3), ``scc`` (B, S, 3, 4) scapulae; ``fx`` (B, 2, 2, S,
+  KF), ``fc`` (B, 2, 2, S, KF, 4) foot angles (limb, alpha/beta), ``fk`` (2, 2) key counts.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from zoomorph.skeleton.topology import JOINT, JOINT_PARENTS, JOINTS
+
+# Constants copied from the generator (kept equal by tests/test_kernels.py).
+REACH = 0.998
+BEND_MARGIN = math.radians(0.5)
+WRIST_LOCK = math.radians(10.0)
+FLAT_AT = 0.12
+HEEL_OFF_AT = 0.6
+PRE_LAND = 0.08
+EPS = 1e-12
+
+# Columns of ``sc``.
+SWING_REST, RB0, RB1, RB2, RB3, BS0, BS1, BS2, BS3 = range(9)
+TRI_H0, TRI_H1, TRI_F0, TRI_F1, REST_WRIST, SHOULDER_Y, WIDTH_H, WIDTH_F = range(9, 17)
+DUTY, STRIDE, CADENCE, SPEED, CENTRE_H, CENTRE_F, HEIGHT_H, HEIGHT_F = range(17, 25)
+HEAD_PITCH, SCAP_SWING, HEEL_PITCH, PH_HL, PH_HR, PH_FL, PH_FR = range(25, 32)
+NSC = 32
+
+J = len(JOINTS)
+PARENTS = np.array(JOINT_PARENTS, np.int64)
+# Joint indices (module globals are compile-time constants for numba).
+J_ROOT, J_SACRUM, J_PELVIS, J_SPINE, J_NECK, J_HEAD = (JOINT[n] for n in ("root", "sacrum", "pelvis", "spine", "neck", "head"))
+J_BRAIN, J_SNOUT, J_TAIL, J_TAIL_END = (JOINT[n] for n in ("brain", "snout", "tail", "tail_end"))
+J_STS, J_STE = JOINT["sternum_start"], JOINT["sternum_end"]
+HIND_IDX = np.array([[JOINT[f"{n}_{s}"] for n in ("hip", "knee", "ankle", "mtp", "toe_tip")] for s in "lr"], np.int64)
+FORE_IDX = np.array([[JOINT[f"{n}_{s}"] for n in ("scapula_end", "shoulder", "elbow", "wrist", "mcp", "fingertip")]
+                     for s in "lr"], np.int64)
+
+_jit = njit(cache=True, fastmath=False, error_model="numpy")
+
+
+# =========================================================================== small vector maths
+@_jit
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@_jit
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@_jit
+def _mul(a, k):
+    return (a[0] * k, a[1] * k, a[2] * k)
+
+
+@_jit
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@_jit
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@_jit
+def _norm(a):
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@_jit
+def _unit(a):
+    n = max(_norm(a), EPS)
+    return (a[0] / n, a[1] / n, a[2] / n)
+
+
+@_jit
+def _mv(R, v):
+    return (R[0] * v[0] + R[1] * v[1] + R[2] * v[2],
+            R[3] * v[0] + R[4] * v[1] + R[5] * v[2],
+            R[6] * v[0] + R[7] * v[1] + R[8] * v[2])
+
+
+@_jit
+def _mtv(R, v):
+    """R^T v."""
+    return (R[0] * v[0] + R[3] * v[1] + R[6] * v[2],
+            R[1] * v[0] + R[4] * v[1] + R[7] * v[2],
+            R[2] * v[0] + R[5] * v[1] + R[8] * v[2])
+
+
+@_jit
+def _mm(A, B):
+    return (A[0] * B[0] + A[1] * B[3] + A[2] * B[6], A[0] * B[1] + A[1] * B[4] + A[2] * B[7], A[0] * B[2] + A[1] * B[5] + A[2] * B[8],
+            A[3] * B[0] + A[4] * B[3] + A[5] * B[6], A[3] * B[1] + A[4] * B[4] + A[5] * B[7], A[3] * B[2] + A[4] * B[5] + A[5] * B[8],
+            A[6] * B[0] + A[7] * B[3] + A[8] * B[6], A[6] * B[1] + A[7] * B[4] + A[8] * B[7], A[6] * B[2] + A[7] * B[5] + A[8] * B[8])
+
+
+@_jit
+def _rx(a):
+    c, s = math.cos(a), math.sin(a)
+    return (1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
+
+
+@_jit
+def _ry(a):
+    c, s = math.cos(a), math.sin(a)
+    return (c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
+
+
+@_jit
+def _v(a, i):
+    return (a[i, 0], a[i, 1], a[i, 2])
+
+
+@_jit
+def _mod1(x):
+    return np.mod(x, 1.0)
+
+
+@_jit
+def _below(d):
+    return math.atan2(-d[2], d[1])
+
+
+@_jit
+def _turn(a, b):
+    """sagittal_turn: signed turn from a to b in the (y, z) plane."""
+    return math.atan2(a[1] * b[2] - a[2] * b[1], a[1] * b[1] + a[2] * b[2])
+
+
+@_jit
+def _unwrap(turn, rest):
+    return rest + np.mod(turn - rest + np.pi, 2 * np.pi) - np.pi
+
+
+@_jit
+def _dir(angle, lat):
+    s = math.sqrt(max(0.0, 1.0 - lat * lat))
+    return (lat, s * math.cos(angle), -s * math.sin(angle))
+
+
+@_jit
+def _smooth(s):
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3 - 2 * s)
+
+
+@_jit
+def _pitch_to_height(dy, dz, dz_target):
+    R = math.hypot(dy, dz)
+    phi = math.atan2(dz, dy)
+    s = min(max(dz_target / max(R, EPS), -1.0), 1.0)
+    a = math.asin(s) - phi
+    return np.mod(a + np.pi, 2 * np.pi) - np.pi
+
+
+# =========================================================================== interpolation
+@_jit
+def _knot(x, K, u):
+    """Interval k and local s of phase u for periodic knots x[:K] (as PeriodicPchip)."""
+    u = np.mod(u, 1.0)
+    k = -1
+    for i in range(K):
+        if u >= x[i]:
+            k += 1
+    if k < 0:
+        k = K - 1
+    x0 = x[k]
+    h = (x[k + 1] if k < K - 1 else x[0] + 1.0) - x[k]
+    uu = u + 1.0 if u < x0 else u
+    return k, (uu - x0) / h
+
+
+@_jit
+def _cubic(c, s):
+    return c[0] + s * (c[1] + s * (c[2] + s * c[3]))
+
+
+@_jit
+def _hermite(s, y0, y1, m0, m1):
+    s2 = s * s
+    s3 = s2 * s
+    return (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * m1
+
+
+@_jit
+def _fc_slope(h0, h1, d0, d1):
+    if d0 * d1 > 0:
+        w1, w2 = 2 * h1 + h0, h1 + 2 * h0
+        return (w1 + w2) / (w1 / d0 + w2 / d1)
+    return 0.0
+
+
+@_jit
+def _path3(s, y0, y1, y2, k1, m0, m2):
+    """_hermite_path through keys at s = 0, k1, 1."""
+    h0, h1 = k1, 1.0 - k1
+    m1 = _fc_slope(h0, h1, (y1 - y0) / h0, (y2 - y1) / h1)
+    if s >= k1:
+        loc = min(max((s - k1) / h1, 0.0), 1.0)
+        return _hermite(loc, y1, y2, m1 * h1, m2 * h1)
+    if s >= 0.0:
+        loc = min(max(s / h0, 0.0), 1.0)
+        return _hermite(loc, y0, y1, m0 * h0, m1 * h0)
+    return 0.0
+
+
+@_jit
+def _path4(s, y0, y1, y2, y3, k1, k2, m0, m3):
+    """_hermite_path through keys at s = 0, k1, k2, 1."""
+    h0, h1, h2 = k1, k2 - k1, 1.0 - k2
+    d0, d1, d2 = (y1 - y0) / h0, (y2 - y1) / h1, (y3 - y2) / h2
+    m1 = _fc_slope(h0, h1, d0, d1)
+    m2 = _fc_slope(h1, h2, d1, d2)
+    if s >= k2:
+        loc = min(max((s - k2) / h2, 0.0), 1.0)
+        return _hermite(loc, y2, y3, m2 * h2, m3 * h2)
+    if s >= k1 and s < k2:
+        loc = min(max((s - k1) / h1, 0.0), 1.0)
+        return _hermite(loc, y1, y2, m1 * h1, m2 * h1)
+    if s >= 0.0 and s < k1:
+        loc = min(max(s / h0, 0.0), 1.0)
+        return _hermite(loc, y0, y1, m0 * h0, m1 * h0)
+    return 0.0
+
+
+# =========================================================================== body
+@_jit
+def _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc):
+    """Body state at phase u: sacrum, spine, neck (points), R_trunk, R_pelvis, R_neck, R_head,
+    scapula offsets (l, r)."""
+    k, s = _knot(bx[b], 4, u)
+    pz = _cubic(bc[b, k, 0], s)
+    roll = _cubic(bc[b, k, 1], s)
+    hz = _cubic(bc[b, k, 2], s)
+    k, s = _knot(nx[b], 4, u)
+    nz = _cubic(nc[b, k], s)
+    sac0, spine0, neck0, head0 = _v(rest[b], J_SACRUM), _v(rest[b], J_SPINE), _v(rest[b], J_NECK), _v(rest[b], J_HEAD)
+    off_neck = _sub(neck0, sac0)
+    theta = _pitch_to_height(off_neck[1], off_neck[2], (neck0[2] - sac0[2]) + nz - pz)
+    R_tr = _rx(theta)
+    R_pe = _mm(R_tr, _ry(roll))
+    sac = (sac0[0], sac0[1], sac0[2] + pz)
+    spine = _add(sac, _mv(R_tr, _sub(spine0, sac0)))
+    neck = _add(spine, _mv(R_tr, _sub(neck0, spine0)))
+    cerv = _sub(head0, neck0)
+    theta_n = _pitch_to_height(cerv[1], cerv[2], head0[2] + hz - neck[2])
+    R_neck = _rx(theta_n)
+    R_head = _mm(R_neck, _rx(sc[b, HEAD_PITCH]))
+    k, s = _knot(sx[b, 0], 3, u)
+    so_l = _cubic(scc[b, 0, k], s)
+    k, s = _knot(sx[b, 1], 3, u)
+    so_r = _cubic(scc[b, 1, k], s)
+    return sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r
+
+
+# =========================================================================== foot targets
+@_jit
+def _target(b, limb, side, w, sc, offs):
+    """Tip target (world, before travel), foot pitch and planted pivot at local phase w."""
+    d = sc[b, DUTY]
+    stride = sc[b, STRIDE]
+    s = sc[b, CENTRE_H + limb]
+    h = sc[b, HEIGHT_H + limb]
+    centre = 0.0 if limb == 0 else sc[b, SHOULDER_Y]
+    D = d * stride
+    yc = centre + D * (0.5 + s)
+    yr = centre + D * (-0.5 + s)
+    yl = yr + 0.2 * stride
+    if w < d:
+        y = yc - (w / d) * D
+        z = 0.0
+    else:
+        sw = min(max((w - d) / (1 - d), 0.0), 1.0)
+        v_sw = -D / d * (1 - d)
+        if limb == 0:
+            y = _path3(sw, yr, yl, yc, 1.0 / 3.0, v_sw, v_sw)
+            z = max(_path3(sw, 0.0 * h, h, 0.0 * h, 1.0 / 3.0, 0.0 * v_sw, 0.0 * v_sw), 0.0)
+        else:
+            y = _path4(sw, yr, yl, yl + 0.85 * (yc - yl), yc, 1.0 / 3.0, 0.6, v_sw, v_sw)
+            z = max(_path4(sw, 0.0 * h, h, 0.55 * h, 0.0 * h, 1.0 / 3.0, 0.6, 0.0 * v_sw, 0.0 * v_sw), 0.0)
+    x = (-1.0 if side == 0 else 1.0) * sc[b, WIDTH_H + limb]
+    # Plantigrade heel strike (generator._heel_pitch).
+    hp = sc[b, HEEL_PITCH]
+    if w < FLAT_AT * d:
+        f = 1.0 - _smooth(w / (FLAT_AT * d))
+    elif w > 1.0 - PRE_LAND:
+        f = _smooth((w - (1.0 - PRE_LAND)) / PRE_LAND)
+    else:
+        f = 0.0
+    pitch = hp * f
+    tgt = (x, y, z)
+    if hp > 0:
+        heel = _add(tgt, _v(offs[b, 3 + limb], side))
+        tgt = _add(heel, _mv(_rx(pitch), _sub(tgt, heel)))
+    pivot = 1 if (pitch > 0 and w < FLAT_AT * d) else 0
+    return tgt, pitch, pivot
+
+
+@_jit
+def _foot_angle(b, limb, which, side, w, fx, fc, fk):
+    k, s = _knot(fx[b, limb, which, side], fk[limb, which], w)
+    return _cubic(fc[b, limb, which, side, k], s)
+
+
+# =========================================================================== IK
+@_jit
+def _two_bone(root, target, l1, l2, pole):
+    """generator.two_bone_ik for one chain: joint, end, reachable."""
+    v = _sub(target, root)
+    d = _norm(v)
+    if d > EPS:
+        n = max(d, EPS)
+        u = (v[0] / n, v[1] / n, v[2] / n)
+    else:
+        u = (0.0, 0.0, -1.0)
+    dmax = l1 + l2
+    dmin = abs(l1 - l2)
+    reachable = (d <= dmax * (1 + 1e-12)) and (d >= dmin * (1 - 1e-12))
+    dc = min(max(d, dmin), dmax)
+    pu = _dot(pole, u)
+    w = (pole[0] - pu * u[0], pole[1] - pu * u[1], pole[2] - pu * u[2])
+    wn = _norm(w)
+    if wn > 1e-9:
+        w = _mul(w, 1.0 / max(wn, EPS))
+    else:
+        au = (abs(u[0]), abs(u[1]), abs(u[2]))
+        if au[0] <= au[1] and au[0] <= au[2]:
+            ax = (1.0, 0.0, 0.0)
+        elif au[1] <= au[2]:
+            ax = (0.0, 1.0, 0.0)
+        else:
+            ax = (0.0, 0.0, 1.0)
+        w = _unit(_cross(ax, u))
+    cos_a = min(max((l1 * l1 + dc * dc - l2 * l2) / max(2 * l1 * dc, EPS), -1.0), 1.0)
+    sin_a = math.sqrt(max(0.0, 1.0 - cos_a * cos_a))
+    joint = (root[0] + l1 * (cos_a * u[0] + sin_a * w[0]), root[1] + l1 * (cos_a * u[1] + sin_a * w[1]),
+             root[2] + l1 * (cos_a * u[2] + sin_a * w[2]))
+    end = (root[0] + dc * u[0], root[1] + dc * u[1], root[2] + dc * u[2])
+    return joint, end, reachable
+
+
+@_jit
+def _circle_circle(c1y, c1z, r1, c2y, c2z, r2, py, pz):
+    dy, dz = c2y - c1y, c2z - c1z
+    d = math.sqrt(dy * dy + dz * dz)
+    ok = (d <= r1 + r2) and (d >= abs(r1 - r2)) and (d > EPS)
+    ds = max(d, EPS)
+    a = (r1 * r1 - r2 * r2 + ds * ds) / (2 * ds)
+    h = math.sqrt(max(r1 * r1 - a * a, 0.0))
+    ey, ez = dy / ds, dz / ds
+    ny, nz = -ez, ey
+    by, bz = c1y + a * ey, c1z + a * ez
+    p1y, p1z = by + h * ny, bz + h * nz
+    p2y, p2z = by - h * ny, bz - h * nz
+    if ok:
+        if math.hypot(p1y - py, p1z - pz) <= math.hypot(p2y - py, p2z - pz):
+            return p1y, p1z, True
+        return p2y, p2z, True
+    f = 1.0 if d > r1 + r2 else -1.0
+    return c1y + r1 * ey * f, c1z + r1 * ez * f, False
+
+
+@_jit
+def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle_rest):
+    """generator._hind_chain: knee, ankle, mtp, toe, beta, reachable, ankle_goal."""
+    mtp = _sub(toe, _mul(_dir(alpha, lat_toe), L[3]))
+    ankle = _sub(mtp, _mul(_dir(beta, lat_meta), L[2]))
+    reach = REACH * (L[0] + L[1])
+    ok = True
+    if repair:
+        if _norm(_sub(ankle, hip)) > reach:
+            s = math.sqrt(max(0.0, 1.0 - lat_meta * lat_meta))
+            dx = ankle[0] - hip[0]
+            r2 = math.sqrt(max(reach * reach - dx * dx, 1e-12))
+            hy, hz, ok = _circle_circle(mtp[1], mtp[2], L[2] * s, hip[1], hip[2], r2, ankle[1], ankle[2])
+            beta = math.atan2(-(mtp[2] - hz), mtp[1] - hy)
+            ankle = _sub(mtp, _mul(_dir(beta, lat_meta), L[2]))
+    knee, end, reach_ok = _two_bone(hip, ankle, L[0], L[1], pole)
+    goal = ankle
+    if repair:
+        sign = 1.0 if ankle_rest >= 0 else -1.0
+        for _ in range(3):
+            tau = _below(_sub(end, knee))
+            if not (sign * _unwrap(tau - beta, ankle_rest) < BEND_MARGIN):
+                break
+            beta = tau - sign * BEND_MARGIN * 1.01
+            ankle = _sub(mtp, _mul(_dir(beta, lat_meta), L[2]))
+            knee, end, reach_ok = _two_bone(hip, ankle, L[0], L[1], pole)
+            ok = ok and (_norm(_sub(ankle, hip)) <= (L[0] + L[1]))
+            goal = ankle
+    if not reach_ok:
+        mtp = _add(end, _mul(_dir(beta, lat_meta), L[2]))
+        toe = _add(mtp, _mul(_dir(alpha, lat_toe), L[3]))
+    return knee, end, mtp, toe, beta, ok and reach_ok, goal
+
+
+@_jit
+def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_vec, swing_rest, k_swing, repair):
+    """generator._fore_chain: shoulder, elbow, wrist, mcp, tip, beta, R_scap, reachable, wrist_goal."""
+    mcp = _sub(tip, _mul(_dir(alpha, lat_finger), L[4]))
+    wrist = _sub(mcp, _mul(_dir(beta, lat_mc), L[3]))
+    reach = REACH * (L[1] + L[2])
+    ok = True
+    R_scap = R_th
+    shoulder = scap
+    for _ in range(3 if repair else 1):
+        sw = _below(_mtv(R_th, _sub(wrist, scap)))
+        phi = -k_swing * (sw - swing_rest)
+        R_scap = _mm(R_th, _rx(phi))
+        shoulder = _add(scap, _mv(R_scap, scap_vec))
+        if not repair:
+            break
+        if not (_norm(_sub(wrist, shoulder)) > reach):
+            break
+        s = math.sqrt(max(0.0, 1.0 - lat_mc * lat_mc))
+        dx = wrist[0] - shoulder[0]
+        r2 = math.sqrt(max(reach * reach - dx * dx, 1e-12))
+        hy, hz, ok = _circle_circle(mcp[1], mcp[2], L[3] * s, shoulder[1], shoulder[2], r2, wrist[1], wrist[2])
+        beta = math.atan2(-(mcp[2] - hz), mcp[1] - hy)
+        wrist = _sub(mcp, _mul(_dir(beta, lat_mc), L[3]))
+    elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
+    if not reach_ok:
+        mcp = _add(end, _mul(_dir(beta, lat_mc), L[3]))
+        tip = _add(mcp, _mul(_dir(alpha, lat_finger), L[4]))
+    return shoulder, elbow, end, mcp, tip, beta, R_scap, ok and reach_ok, wrist
+
+
+@_jit
+def _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, repair):
+    hip = _add(sac, _mv(R_pe, _v(offs[b, 0], side)))
+    pl = _mv(R_pe, _v(pole[b, 0], side))
+    knee, ankle, mtp, toe, beta, ok, goal = _hind_chain(hip, tgt, alpha, beta, L[b, 0], lat[b, 0, side, 0],
+                                                        lat[b, 0, side, 1], pl, repair, sc[b, RB1])
+    return hip, knee, ankle, mtp, toe, beta, ok, goal
+
+
+@_jit
+def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair):
+    o = _v(offs[b, 1], side)
+    scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
+    return (scap,) + _fore_chain(scap, R_tr, tgt, alpha, beta, L[b, 1], lat[b, 1, side, 0], lat[b, 1, side, 1],
+                                 _v(pole[b, 1], side), _v(offs[b, 2], side), sc[b, SWING_REST], sc[b, SCAP_SWING],
+                                 repair)
+
+
+# =========================================================================== rotations
+@_jit
+def _align(fr, a, b_, lat):
+    """World rotation taking the rest bone frame ``fr`` (rows e1, e2, e3) to the bone a->b_."""
+    e1 = _unit(_sub(b_, a))
+    le = _dot(lat, e1)
+    e2 = _unit((lat[0] - le * e1[0], lat[1] - le * e1[1], lat[2] - le * e1[2]))
+    e3 = _cross(e1, e2)
+    r1 = (fr[0, 0], fr[0, 1], fr[0, 2])
+    r2 = (fr[1, 0], fr[1, 1], fr[1, 2])
+    r3 = (fr[2, 0], fr[2, 1], fr[2, 2])
+    return (e1[0] * r1[0] + e2[0] * r2[0] + e3[0] * r3[0], e1[0] * r1[1] + e2[0] * r2[1] + e3[0] * r3[1],
+            e1[0] * r1[2] + e2[0] * r2[2] + e3[0] * r3[2],
+            e1[1] * r1[0] + e2[1] * r2[0] + e3[1] * r3[0], e1[1] * r1[1] + e2[1] * r2[1] + e3[1] * r3[1],
+            e1[1] * r1[2] + e2[1] * r2[2] + e3[1] * r3[2],
+            e1[2] * r1[0] + e2[2] * r2[0] + e3[2] * r3[0], e1[2] * r1[1] + e2[2] * r2[1] + e3[2] * r3[1],
+            e1[2] * r1[2] + e2[2] * r2[2] + e3[2] * r3[2])
+
+
+@_jit
+def _quat(R, out):
+    """motion.quat_from_matrix (Shepperd, x y z w, w >= 0) into out[0:4]."""
+    m00, m11, m22 = R[0], R[4], R[8]
+    tr = m00 + m11 + m22
+    k = 0
+    best = tr
+    if m00 > best:
+        k, best = 1, m00
+    if m11 > best:
+        k, best = 2, m11
+    if m22 > best:
+        k = 3
+    s21, s02, s10 = R[7] - R[5], R[2] - R[6], R[3] - R[1]
+    a01, a02, a12 = R[1] + R[3], R[2] + R[6], R[5] + R[7]
+    if k == 0:
+        w = math.sqrt(max(1 + tr, 0.0)) / 2
+        x, y, z = s21 / (4 * w), s02 / (4 * w), s10 / (4 * w)
+    elif k == 1:
+        x = math.sqrt(max(1 + m00 - m11 - m22, 0.0)) / 2
+        y, z, w = a01 / (4 * x), a02 / (4 * x), s21 / (4 * x)
+    elif k == 2:
+        y = math.sqrt(max(1 - m00 + m11 - m22, 0.0)) / 2
+        x, z, w = a01 / (4 * y), a12 / (4 * y), s02 / (4 * y)
+    else:
+        z = math.sqrt(max(1 - m00 - m11 + m22, 0.0)) / 2
+        x, y, w = a02 / (4 * z), a12 / (4 * z), s10 / (4 * z)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if w / n < 0:
+        n = -n
+    out[0], out[1], out[2], out[3] = x / n, y / n, z / n, w / n
+
+
+@_jit
+def _off(r, i, j):
+    """Rest offset from joint i to joint j."""
+    return (r[j, 0] - r[i, 0], r[j, 1] - r[i, 1], r[j, 2] - r[i, 2])
+
+
+@_jit
+def _put(a, v):
+    a[0], a[1], a[2] = v[0], v[1], v[2]
+
+
+@_jit
+def _putR(Rw, j, R):
+    for i in range(9):
+        Rw[j, i] = R[i]
+
+
+# =========================================================================== kernels
+@njit(cache=True, fastmath=False, error_model="numpy", parallel=True)
+def evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
+             pos, q_local, q_world, t_local, contacts, targets, reachable, pivot):
+    """Poses at times t (B, F): fills the output arrays (WalkResult's fields) in place."""
+    B, F = t.shape
+    for b in prange(B):
+        Rw = np.empty((J, 9))
+        for f in range(F):
+            tt = t[b, f]
+            u = np.mod(tt * sc[b, CADENCE], 1.0)
+            sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+            P = pos[b, f]
+            rb = rest[b]
+            head = _add(neck, _mv(R_neck, _off(rb, J_NECK, J_HEAD)))
+            tail = _add(sac, _mv(R_tr, _off(rb, J_SACRUM, J_TAIL)))
+            ss = _add(spine, _mv(R_tr, _off(rb, J_SPINE, J_STS)))
+            I3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+            _put(P[J_ROOT], (0.0, 0.0, 0.0))
+            _putR(Rw, J_ROOT, I3)
+            _put(P[J_SACRUM], sac)
+            _putR(Rw, J_SACRUM, R_tr)
+            _put(P[J_PELVIS], sac)
+            _putR(Rw, J_PELVIS, R_pe)
+            _put(P[J_SPINE], spine)
+            _putR(Rw, J_SPINE, R_tr)
+            _put(P[J_NECK], neck)
+            _putR(Rw, J_NECK, R_neck)
+            _put(P[J_HEAD], head)
+            _putR(Rw, J_HEAD, R_head)
+            _put(P[J_BRAIN], _add(head, _mv(R_head, _off(rb, J_HEAD, J_BRAIN))))
+            _putR(Rw, J_BRAIN, R_head)
+            _put(P[J_SNOUT], _add(head, _mv(R_head, _off(rb, J_HEAD, J_SNOUT))))
+            _putR(Rw, J_SNOUT, R_head)
+            _put(P[J_TAIL], tail)
+            _putR(Rw, J_TAIL, R_tr)
+            _put(P[J_TAIL_END], _add(tail, _mv(R_tr, _off(rb, J_TAIL, J_TAIL_END))))
+            _putR(Rw, J_TAIL_END, R_tr)
+            _put(P[J_STS], ss)
+            _putR(Rw, J_STS, R_tr)
+            _put(P[J_STE], _add(ss, _mv(R_tr, _off(rb, J_STS, J_STE))))
+            _putR(Rw, J_STE, R_tr)
+            d = sc[b, DUTY]
+            xw = (1.0, 0.0, 0.0)
+            for limb in range(2):
+                girdle = (R_pe[0], R_pe[3], R_pe[6]) if limb == 0 else (R_tr[0], R_tr[3], R_tr[6])
+                for side in range(2):
+                    foot = 2 * limb + side
+                    w = np.mod(u - sc[b, PH_HL + foot], 1.0)
+                    tgt, pitch, pv = _target(b, limb, side, w, sc, offs)
+                    alpha = _foot_angle(b, limb, 0, side, w, fx, fc, fk) - pitch
+                    beta = _foot_angle(b, limb, 1, side, w, fx, fc, fk) - pitch
+                    contacts[b, f, foot] = w < d
+                    targets[b, f, foot, 0] = tgt[0]
+                    targets[b, f, foot, 1] = tgt[1] + 0.0
+                    targets[b, f, foot, 2] = tgt[2]
+                    pivot[b, f, foot] = pv
+                    if limb == 0:
+                        idx = HIND_IDX[side]
+                        hip, knee, ankle, mtp, toe, _, ok, _ = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L,
+                                                                          lat, pole, offs, True)
+                        pts = (hip, knee, ankle, mtp, toe)
+                        for i in range(5):
+                            _put(P[idx[i]], pts[i])
+                        for i in range(4):
+                            _putR(Rw, idx[i], _align(frames[b, idx[i]], pts[i], pts[i + 1], girdle if i < 2 else xw))
+                        _putR(Rw, idx[4], _align(frames[b, idx[3]], mtp, toe, xw))
+                    else:
+                        idx = FORE_IDX[side]
+                        so = so_l if side == 0 else so_r
+                        scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
+                                                                              beta, sc, L, lat, pole, offs, True)
+                        pts = (scap, sh, el, wr, mc, tp)
+                        for i in range(6):
+                            _put(P[idx[i]], pts[i])
+                        _putR(Rw, idx[0], R_scap)
+                        for i in range(1, 5):
+                            _putR(Rw, idx[i], _align(frames[b, idx[i]], pts[i], pts[i + 1], girdle if i < 3 else xw))
+                        _putR(Rw, idx[5], _align(frames[b, idx[4]], mc, tp, xw))
+                    reachable[b, f, foot] = ok
+            # Travel, then local rotations / translations and quaternions.
+            dy = sc[b, SPEED] * tt if travel else 0.0
+            for j in range(J):
+                P[j, 1] += dy
+            for foot in range(4):
+                targets[b, f, foot, 1] += dy
+            for j in range(J):
+                Rj = (Rw[j, 0], Rw[j, 1], Rw[j, 2], Rw[j, 3], Rw[j, 4], Rw[j, 5], Rw[j, 6], Rw[j, 7], Rw[j, 8])
+                _quat(Rj, q_world[b, f, j])
+                p_ = PARENTS[j]
+                if p_ < 0:
+                    _quat(Rj, q_local[b, f, j])
+                    _put(t_local[b, f, j], _v(P, j))
+                else:
+                    Rp = (Rw[p_, 0], Rw[p_, 1], Rw[p_, 2], Rw[p_, 3], Rw[p_, 4], Rw[p_, 5], Rw[p_, 6], Rw[p_, 7], Rw[p_, 8])
+                    # Rp^T Rj
+                    Rl = (Rp[0] * Rj[0] + Rp[3] * Rj[3] + Rp[6] * Rj[6], Rp[0] * Rj[1] + Rp[3] * Rj[4] + Rp[6] * Rj[7],
+                          Rp[0] * Rj[2] + Rp[3] * Rj[5] + Rp[6] * Rj[8],
+                          Rp[1] * Rj[0] + Rp[4] * Rj[3] + Rp[7] * Rj[6], Rp[1] * Rj[1] + Rp[4] * Rj[4] + Rp[7] * Rj[7],
+                          Rp[1] * Rj[2] + Rp[4] * Rj[5] + Rp[7] * Rj[8],
+                          Rp[2] * Rj[0] + Rp[5] * Rj[3] + Rp[8] * Rj[6], Rp[2] * Rj[1] + Rp[5] * Rj[4] + Rp[8] * Rj[7],
+                          Rp[2] * Rj[2] + Rp[5] * Rj[5] + Rp[8] * Rj[8])
+                    _quat(Rl, q_local[b, f, j])
+                    _put(t_local[b, f, j], _mtv(Rp, _sub(_v(P, j), _v(P, p_))))
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", parallel=True)
+def probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, top, end, low):
+    """The reach/skull probe of generator._reach_deficit at phases k / n for animals ``sel``:
+    fills top (B, 4, n, 3) hip / shoulder, end (B, 4, n, 3) ankle / wrist goals and low (B, n)
+    the lowest of head, brain and snout."""
+    for i in prange(sel.shape[0]):
+        b = sel[i]
+        for k in range(n):
+            u = k / n
+            sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+            head = _add(neck, _mv(R_neck, _sub(_v(rest[b], J_HEAD), _v(rest[b], J_NECK))))
+            lo = head[2]
+            for jj in (J_BRAIN, J_SNOUT):
+                pt = _add(head, _mv(R_head, _sub(_v(rest[b], jj), _v(rest[b], J_HEAD))))
+                lo = min(lo, pt[2])
+            low[b, k] = lo
+            for limb in range(2):
+                for side in range(2):
+                    foot = 2 * limb + side
+                    w = np.mod(u - sc[b, PH_HL + foot], 1.0)
+                    tgt, pitch, _ = _target(b, limb, side, w, sc, offs)
+                    alpha = _foot_angle(b, limb, 0, side, w, fx, fc, fk) - pitch
+                    beta = _foot_angle(b, limb, 1, side, w, fx, fc, fk) - pitch
+                    if limb == 0:
+                        hip, _, _, _, _, _, _, goal = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole,
+                                                               offs, True)
+                        _put(top[b, foot, k], hip)
+                        _put(end[b, foot, k], goal)
+                    else:
+                        so = so_l if side == 0 else so_r
+                        r = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, True)
+                        _put(top[b, foot, k], r[1])
+                        _put(end[b, foot, k], r[9])
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", parallel=True)
+def search_beta(limb, sel, wk, alpha, beta0, cand, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, out):
+    """generator._search_beta for animals ``sel``: out[b, side, key] (key 0 contact, 1 release)."""
+    C = cand.shape[0]
+    for i in prange(sel.shape[0]):
+        b = sel[i]
+        for side in range(2):
+            for key in range(2):
+                u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk[b, key], 1.0)
+                sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+                tgt, _, _ = _target(b, limb, side, wk[b, key], sc, offs)
+                al = alpha[b, key]
+                best = np.inf
+                chosen = beta0[b, key]
+                for c in range(C):
+                    be = beta0[b, key] + cand[c]
+                    if limb == 0:
+                        hip, knee, ankle, mtp, toe, _, _, _ = _hind_at(b, side, sac, R_pe, tgt, al, be, sc, L, lat,
+                                                                      pole, offs, False)
+                        dist = _norm(_sub(ankle, hip))
+                        ok = dist <= REACH * (L[b, 0, 0] + L[b, 0, 1])
+                        tk = _turn(_sub(knee, hip), _sub(ankle, knee))
+                        ta = _turn(_sub(ankle, knee), _sub(mtp, ankle))
+                        ok = ok and (_unwrap(tk, sc[b, RB0]) * sc[b, BS0] > BEND_MARGIN)
+                        ok = ok and (_unwrap(ta, sc[b, RB1]) * sc[b, BS1] > BEND_MARGIN)
+                        t0, t1 = dist, _norm(_sub(tgt, ankle))
+                        r0, r1 = sc[b, TRI_H0], sc[b, TRI_H1]
+                    else:
+                        so = so_l if side == 0 else so_r
+                        scap, sh, el, wr, mc, tp, _, _, _, _ = _fore_at(b, side, spine, R_tr, so, tgt, al, be, sc, L,
+                                                                        lat, pole, offs, False)
+                        ok = _norm(_sub(wr, sh)) <= REACH * (L[b, 1, 1] + L[b, 1, 2])
+                        ts = _turn(_sub(sh, scap), _sub(el, sh))
+                        e = _sub(wr, el)
+                        te = _turn(_sub(el, sh), e)
+                        ok = ok and (_unwrap(ts, sc[b, RB2]) * sc[b, BS2] > BEND_MARGIN)
+                        ok = ok and (_unwrap(te, sc[b, RB3]) * sc[b, BS3] > BEND_MARGIN)
+                        m = _sub(mc, wr)
+                        fv = _sub(tp, mc)
+                        close = _sub(el, tp)
+                        c0, c1, c2, c3 = _turn(e, m), _turn(m, fv), _turn(fv, close), _turn(close, e)
+                        tol = math.radians(2.0)
+                        convex = ((c0 >= -tol and c1 >= -tol and c2 >= -tol and c3 >= -tol)
+                                  or (c0 <= tol and c1 <= tol and c2 <= tol and c3 <= tol))
+                        wt = _unwrap(c0, sc[b, REST_WRIST])
+                        ok = ok and convex and (wt <= sc[b, REST_WRIST] + WRIST_LOCK)
+                        t0, t1 = _norm(_sub(wr, scap)), _norm(_sub(tgt, wr))
+                        r0, r1 = sc[b, TRI_F0], sc[b, TRI_F1]
+                    ok = ok and (be > math.radians(1)) and (be < math.radians(179))
+                    if ok:
+                        cost = (t0 - r0) ** 2 + (t1 - r1) ** 2 if key == 0 else abs(cand[c])
+                        if cost < best:
+                            best = cost
+                            chosen = be
+                out[b, side, key] = chosen

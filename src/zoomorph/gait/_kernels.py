@@ -45,8 +45,8 @@ EPS = 1e-12
 SWING_REST, RB0, RB1, RB2, RB3, BS0, BS1, BS2, BS3 = range(9)
 TRI_H0, TRI_H1, TRI_F0, TRI_F1, REST_WRIST, SHOULDER_Y, WIDTH_H, WIDTH_F = range(9, 17)
 DUTY, STRIDE, CADENCE, SPEED, CENTRE_H, CENTRE_F, HEIGHT_H, HEIGHT_F = range(17, 25)
-HEAD_PITCH, SCAP_SWING, HEEL_PITCH, PH_HL, PH_HR, PH_FL, PH_FR = range(25, 32)
-NSC = 32
+HEAD_PITCH, SCAP_SWING, HEEL_PITCH, PH_HL, PH_HR, PH_FL, PH_FR, LIM_H, LIM_F = range(25, 34)
+NSC = 34
 
 J = len(JOINTS)
 PARENTS = np.array(JOINT_PARENTS, np.int64)
@@ -539,8 +539,7 @@ def _putR(Rw, j, R):
 
 
 # =========================================================================== kernels
-@njit(cache=True, fastmath=False, error_model="numpy", parallel=True)
-def evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
+def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
              pos, q_local, q_world, t_local, contacts, targets, reachable, pivot):
     """Poses at times t (B, F): fills the output arrays (WalkResult's fields) in place."""
     B, F = t.shape
@@ -644,11 +643,10 @@ def evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx
                     _put(t_local[b, f, j], _mtv(Rp, _sub(_v(P, j), _v(P, p_))))
 
 
-@njit(cache=True, fastmath=False, error_model="numpy", parallel=True)
-def probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, top, end, low):
+def _probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, top, end, low):
     """The reach/skull probe of generator._reach_deficit at phases k / n for animals ``sel``:
-    fills top (B, 4, n, 3) hip / shoulder, end (B, 4, n, 3) ankle / wrist goals and low (B, n)
-    the lowest of head, brain and snout."""
+    fills row i (for animal sel[i]) of top (A, 4, n, 3) hip / shoulder, end (A, 4, n, 3) ankle /
+    wrist goals and low (A, n) the lowest of head, brain and snout."""
     for i in prange(sel.shape[0]):
         b = sel[i]
         for k in range(n):
@@ -659,7 +657,7 @@ def probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc,
             for jj in (J_BRAIN, J_SNOUT):
                 pt = _add(head, _mv(R_head, _sub(_v(rest[b], jj), _v(rest[b], J_HEAD))))
                 lo = min(lo, pt[2])
-            low[b, k] = lo
+            low[i, k] = lo
             for limb in range(2):
                 for side in range(2):
                     foot = 2 * limb + side
@@ -670,17 +668,16 @@ def probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc,
                     if limb == 0:
                         hip, _, _, _, _, _, _, goal = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole,
                                                                offs, True)
-                        _put(top[b, foot, k], hip)
-                        _put(end[b, foot, k], goal)
+                        _put(top[i, foot, k], hip)
+                        _put(end[i, foot, k], goal)
                     else:
                         so = so_l if side == 0 else so_r
                         r = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, True)
-                        _put(top[b, foot, k], r[1])
-                        _put(end[b, foot, k], r[9])
+                        _put(top[i, foot, k], r[1])
+                        _put(end[i, foot, k], r[9])
 
 
-@njit(cache=True, fastmath=False, error_model="numpy", parallel=True)
-def search_beta(limb, sel, wk, alpha, beta0, cand, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, out):
+def _search_beta(limb, sel, wk, alpha, beta0, cand, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, out):
     """generator._search_beta for animals ``sel``: out[b, side, key] (key 0 contact, 1 release)."""
     C = cand.shape[0]
     for i in prange(sel.shape[0]):
@@ -699,7 +696,7 @@ def search_beta(limb, sel, wk, alpha, beta0, cand, rest, L, lat, pole, offs, sc,
                         hip, knee, ankle, mtp, toe, _, _, _ = _hind_at(b, side, sac, R_pe, tgt, al, be, sc, L, lat,
                                                                       pole, offs, False)
                         dist = _norm(_sub(ankle, hip))
-                        ok = dist <= REACH * (L[b, 0, 0] + L[b, 0, 1])
+                        ok = dist <= sc[b, LIM_H]
                         tk = _turn(_sub(knee, hip), _sub(ankle, knee))
                         ta = _turn(_sub(ankle, knee), _sub(mtp, ankle))
                         ok = ok and (_unwrap(tk, sc[b, RB0]) * sc[b, BS0] > BEND_MARGIN)
@@ -710,7 +707,7 @@ def search_beta(limb, sel, wk, alpha, beta0, cand, rest, L, lat, pole, offs, sc,
                         so = so_l if side == 0 else so_r
                         scap, sh, el, wr, mc, tp, _, _, _, _ = _fore_at(b, side, spine, R_tr, so, tgt, al, be, sc, L,
                                                                         lat, pole, offs, False)
-                        ok = _norm(_sub(wr, sh)) <= REACH * (L[b, 1, 1] + L[b, 1, 2])
+                        ok = _norm(_sub(wr, sh)) <= sc[b, LIM_F]
                         ts = _turn(_sub(sh, scap), _sub(el, sh))
                         e = _sub(wr, el)
                         te = _turn(_sub(el, sh), e)
@@ -734,3 +731,16 @@ def search_beta(limb, sel, wk, alpha, beta0, cand, rest, L, lat, pole, offs, sc,
                             best = cost
                             chosen = be
                 out[b, side, key] = chosen
+
+
+# Each kernel twice: serial for one animal (no thread start-up), parallel over animals for
+# batches (numba's prange; ``parallel_over`` animals or more).
+evaluate = _jit(_evaluate)
+probe = _jit(_probe)
+search_beta = _jit(_search_beta)
+_par = njit(cache=True, fastmath=False, error_model="numpy", parallel=True)
+evaluate_parallel = _par(_evaluate)
+probe_parallel = _par(_probe)
+search_beta_parallel = _par(_search_beta)
+#: Batches at least this large (animals x frames for evaluate) use the parallel kernels.
+PARALLEL_WORK = 2000

@@ -422,6 +422,7 @@ class WalkGenerator:
                                    rest[:, [J_["wrist_l"], J_["wrist_r"]], 1] - rest[:, [J_["fingertip_l"], J_["fingertip_r"]], 1],
                                    np.zeros((self.B, 2))], -1),
         }
+        self.reach_limit = self._reach_limit()  # (B, 2) hind, fore
         self._beta = {}  # limb -> (B, S, 2) beta at contact / release (kept across subset rebuilds)
         if self._k is not None:
             self._pack_static()
@@ -444,9 +445,18 @@ class WalkGenerator:
         self.head_raised = np.zeros(self.B)
         clear = 0.02 * self.rig.hip_height
         active = np.arange(self.B)  # animals whose keys changed since the last probe
+        prev = np.full((self.B, 2), np.inf)  # deficits of the previous round
         for it in range(iterations):
             dh, df, low = self._reach_deficit(active)
             dhead = np.maximum(clear - low, 0.0)
+            # No progress (the deficit did not shrink by a fifth): what is left is the per-frame
+            # reach repair's own stretch (the keys re-extend the leg however low the girdle goes),
+            # which lowering cannot remove; stop lowering that girdle.
+            raw = np.stack([dh, df], -1)
+            stuck = raw >= 0.8 * prev
+            prev = np.where(raw > 0, raw, prev)
+            dh = np.where(stuck[:, 0], 0.0, dh)
+            df = np.where(stuck[:, 1], 0.0, df)
             # Converged when what is left is within the probe's safety margin (the beta keys are
             # picked from discrete candidates, so the deficit can hover at a millimetre or two).
             tol_h = 1.5e-3 * (self.rig.lengths_hind[:, 0] + self.rig.lengths_hind[:, 1])
@@ -686,7 +696,8 @@ class WalkGenerator:
         if self._k is not None:
             out = self._beta.setdefault(limb, np.zeros((self.B, 2, 2)))
             a = self.pk
-            self._k.search_beta(0 if limb == "hind" else 1, self._sel, np.ascontiguousarray(wk, float),
+            k = self._k
+            (k.search_beta_parallel if self._sel.size * 250 >= k.PARALLEL_WORK else k.search_beta)(0 if limb == "hind" else 1, self._sel, np.ascontiguousarray(wk, float),
                                 np.ascontiguousarray(alpha, float), np.ascontiguousarray(beta0, float), _CANDIDATES,
                                 a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"],
                                 a["nc"], a["sx"], a["scc"], out)
@@ -710,7 +721,7 @@ class WalkGenerator:
         ch = self._chain_keys(limb, per_side, al, cand, tgtC)
         if limb == "hind":
             dist = np.linalg.norm(ch["ankle"] - ch["hip"], axis=-1)
-            reach_ok = dist <= REACH * (rig.lengths_hind[:, 0] + rig.lengths_hind[:, 1])[:, None, None, None]
+            reach_ok = dist <= self.reach_limit[:, 0, None, None, None]
             tk, ta = _turns_hind(ch)
             sg = rig.bend_sign[:, None, None, None]
             rb = rig.rest_bend[:, None, None, None]
@@ -721,7 +732,7 @@ class WalkGenerator:
             tri0 = rig.tri_hind[:, None, None, None]
         else:
             dist_sw = np.linalg.norm(ch["wrist"] - ch["shoulder"], axis=-1)
-            reach_ok = dist_sw <= REACH * (rig.lengths_fore[:, 1] + rig.lengths_fore[:, 2])[:, None, None, None]
+            reach_ok = dist_sw <= self.reach_limit[:, 1, None, None, None]
             ts, te, conv = _turns_fore(ch, ch["scap"])
             sg = rig.bend_sign[:, None, None, None]
             rb = rig.rest_bend[:, None, None, None]
@@ -783,17 +794,15 @@ class WalkGenerator:
         the lowest point of the skull over the cycle. Only the animals ``active`` are probed
         (the others get zeros and +inf)."""
         B = self.B
-        rest, rig = self.rig.rest, self.rig
-        mask = np.zeros(B, bool)
-        mask[active] = True
+        rest = self.rig.rest
+        active = np.asarray(active, np.int64)
         if self._k is not None:
-            a = self.pk
-            top = np.zeros((B, 4, n, 3))
-            end = np.zeros((B, 4, n, 3))
-            lowest = np.full((B, n), np.inf)
-            self._k.probe(np.asarray(active, np.int64), n, a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"],
-                          a["bx"], a["bc"], a["nx"], a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"],
-                          top, end, lowest)
+            a, k, A = self.pk, self._k, len(active)
+            top, end = np.empty((A, 4, n, 3)), np.empty((A, 4, n, 3))
+            lowest = np.empty((A, n))
+            (k.probe_parallel if A * n >= k.PARALLEL_WORK else k.probe)(
+                active, n, a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"],
+                a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"], top, end, lowest)
             ends = {"hind": (top[:, :2], end[:, :2]), "fore": (top[:, 2:], end[:, 2:])}
         else:
             u = np.broadcast_to(np.arange(n) / n, (B, n))
@@ -803,29 +812,39 @@ class WalkGenerator:
             for nm in ("brain", "snout"):
                 pt = head + _mv(body["R_head"], (rest[:, JOINT[nm]] - rest[:, JOINT["head"]])[:, None])
                 lowest = np.minimum(lowest, pt[..., 2])
+            lowest = lowest[active]
             ends = {}
             for limb in ("hind", "fore"):
                 w = np.mod(u[:, None, :] - self.phase[limb][:, :, None], 1.0)
                 tgt, pitch, _ = self._limb_targets(w, limb)
                 ch = self._limb_chain(limb, body, w, tgt, pitch)
-                ends[limb] = (ch["hip"], ch["ankle_goal"]) if limb == "hind" else (ch["shoulder"], ch["wrist_goal"])
+                top, end = (ch["hip"], ch["ankle_goal"]) if limb == "hind" else (ch["shoulder"], ch["wrist_goal"])
+                ends[limb] = top[active], end[active]
         out = []
-        for limb in ("hind", "fore"):
-            top, end = ends[limb]
-            if limb == "hind":
-                L = rig.lengths_hind[:, 0] + rig.lengths_hind[:, 1]
-                rest_d = np.linalg.norm(rest[:, JOINT["ankle_l"]] - rest[:, JOINT["hip_l"]], axis=-1)
-            else:
-                L = rig.lengths_fore[:, 1] + rig.lengths_fore[:, 2]
-                rest_d = np.linalg.norm(rest[:, JOINT["wrist_l"]] - rest[:, JOINT["shoulder_l"]], axis=-1)
-            # A margin below full reach covers frames between the probe phases; a leg that is
-            # nearly straight at rest (elephants) keeps its rest extension as the probe limit.
-            reach = np.maximum((REACH - 5e-3) * L, np.minimum(rest_d * 1.001, (REACH - 1e-3) * L))[:, None, None]
+        for li, limb in enumerate(("hind", "fore")):
+            top, end = ends[limb]  # (A, S, n, 3)
+            reach = self.reach_limit[active, li, None, None]
             dxy = np.linalg.norm((end - top)[..., :2], axis=-1)
             room = np.sqrt(np.maximum(reach**2 - dxy**2, 0.0))
             need = (top[..., 2] - end[..., 2]) - room  # drop of the girdle that brings the foot in reach
-            out.append(np.where(mask, np.maximum(need.max(axis=(1, 2)), 0.0), 0.0))
-        return out[0], out[1], np.where(mask, lowest.min(-1), np.inf)
+            full = np.zeros(B)
+            full[active] = np.maximum(need.max(axis=(1, 2)), 0.0)
+            out.append(full)
+        low = np.full(B, np.inf)
+        low[active] = lowest.min(-1)
+        return out[0], out[1], low
+
+    def _reach_limit(self) -> np.ndarray:
+        """(B, 2) how far (m) hip -> ankle (hind) and shoulder -> wrist (fore) may stretch at the
+        keys and probe phases: a margin below full reach covers frames between probe phases; a
+        leg that is nearly straight at rest (elephants) keeps its rest extension as its limit."""
+        rig, rest = self.rig, self.rig.rest
+        out = []
+        for L, a, b in ((rig.lengths_hind[:, 0] + rig.lengths_hind[:, 1], "hip_l", "ankle_l"),
+                        (rig.lengths_fore[:, 1] + rig.lengths_fore[:, 2], "shoulder_l", "wrist_l")):
+            rest_d = np.linalg.norm(rest[:, JOINT[b]] - rest[:, JOINT[a]], axis=-1)
+            out.append(np.maximum((REACH - 5e-3) * L, np.minimum(rest_d * 1.001, (REACH - 1e-3) * L)))
+        return np.stack(out, -1)
 
     # ------------------------------------------------------------------ kernel data
     def _pack_static(self) -> None:
@@ -858,7 +877,7 @@ class WalkGenerator:
             k.HEIGHT_H: p["step_height_hind"], k.HEIGHT_F: p["step_height_fore"], k.HEAD_PITCH: p["head_pitch"],
             k.SCAP_SWING: p["scapula_swing"], k.HEEL_PITCH: self.heel_pitch,
             k.PH_HL: p["phase_hind_l"], k.PH_HR: p["phase_hind_r"], k.PH_FL: p["phase_fore_l"],
-            k.PH_FR: p["phase_fore_r"],
+            k.PH_FR: p["phase_fore_r"], k.LIM_H: self.reach_limit[:, 0], k.LIM_F: self.reach_limit[:, 1],
         }
         for i in range(4):
             cols[k.RB0 + i] = rig.rest_bend[:, i]
@@ -911,7 +930,8 @@ class WalkGenerator:
             q_local, q_world = np.empty((B, F, J, 4)), np.empty((B, F, J, 4))
             contacts, reachable = np.empty((B, F, 4), bool), np.empty((B, F, 4), bool)
             targets, pivots = np.empty((B, F, 4, 3)), np.empty((B, F, 4), np.int64)
-            self._k.evaluate(tt, self.travel, a["rest"], a["frames"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"],
+            k = self._k
+            (k.evaluate_parallel if B * F >= k.PARALLEL_WORK else k.evaluate)(tt, self.travel, a["rest"], a["frames"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"],
                              a["bx"], a["bc"], a["nx"], a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"],
                              pos, q_local, q_world, t_local, contacts, targets, reachable, pivots)
             return WalkResult(times=t, phase=u, positions=pos, q_world=q_world, q_local=q_local, t_local=t_local,

@@ -58,6 +58,17 @@ HIND_IDX = np.array([[JOINT[f"{n}_{s}"] for n in ("hip", "knee", "ankle", "mtp",
 FORE_IDX = np.array([[JOINT[f"{n}_{s}"] for n in ("scapula_end", "shoulder", "elbow", "wrist", "mcp", "fingertip")]
                      for s in "lr"], np.int64)
 
+# Joints whose world rotation is, by construction, that of an earlier joint (the trunk's for the
+# spine, tail and sternum, the head's for brain and snout, the last bone's for the tips): their
+# world quaternion is copied and, where that joint is the parent, the local one is the identity.
+_SHARE = {"spine": "sacrum", "tail": "sacrum", "tail_end": "sacrum", "sternum_start": "sacrum",
+          "sternum_end": "sacrum", "brain": "head", "snout": "head", "fingertip_l": "mcp_l",
+          "fingertip_r": "mcp_r", "toe_tip_l": "mtp_l", "toe_tip_r": "mtp_r"}
+SAME_WORLD = np.array([JOINT[_SHARE[n]] if n in _SHARE else -1 for n in JOINTS], np.int64)
+LOCAL_IDENTITY = np.array([n == "root" or (n in _SHARE and (JOINT_PARENTS[JOINT[n]] == JOINT[_SHARE[n]]
+                                                            or SAME_WORLD[JOINT_PARENTS[JOINT[n]]] == JOINT[_SHARE[n]]))
+                           for n in JOINTS])
+
 _jit = njit(cache=True, fastmath=False, error_model="numpy")
 
 
@@ -625,11 +636,20 @@ def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, s
                 targets[b, f, foot, 1] += dy
             for j in range(J):
                 Rj = (Rw[j, 0], Rw[j, 1], Rw[j, 2], Rw[j, 3], Rw[j, 4], Rw[j, 5], Rw[j, 6], Rw[j, 7], Rw[j, 8])
-                _quat(Rj, q_world[b, f, j])
+                src = SAME_WORLD[j]
+                if src >= 0:
+                    for c in range(4):
+                        q_world[b, f, j, c] = q_world[b, f, src, c]
+                else:
+                    _quat(Rj, q_world[b, f, j])
                 p_ = PARENTS[j]
                 if p_ < 0:
                     _quat(Rj, q_local[b, f, j])
                     _put(t_local[b, f, j], _v(P, j))
+                elif LOCAL_IDENTITY[j]:
+                    q_local[b, f, j, 0], q_local[b, f, j, 1], q_local[b, f, j, 2], q_local[b, f, j, 3] = 0.0, 0.0, 0.0, 1.0
+                    Rp = (Rw[p_, 0], Rw[p_, 1], Rw[p_, 2], Rw[p_, 3], Rw[p_, 4], Rw[p_, 5], Rw[p_, 6], Rw[p_, 7], Rw[p_, 8])
+                    _put(t_local[b, f, j], _mtv(Rp, _sub(_v(P, j), _v(P, p_))))
                 else:
                     Rp = (Rw[p_, 0], Rw[p_, 1], Rw[p_, 2], Rw[p_, 3], Rw[p_, 4], Rw[p_, 5], Rw[p_, 6], Rw[p_, 7], Rw[p_, 8])
                     # Rp^T Rj
@@ -744,3 +764,34 @@ probe_parallel = _par(_probe)
 search_beta_parallel = _par(_search_beta)
 #: Batches at least this large (animals x frames for evaluate) use the parallel kernels.
 PARALLEL_WORK = 2000
+
+
+@_jit
+def pchip_coefficients(x, y):
+    """interp.PeriodicPchip's cubic coefficients for rows of knots x (N, K), values y (N, K):
+    returns (N, K, 4) (c0 + c1 s + c2 s^2 + c3 s^3 on each interval)."""
+    N, K = x.shape
+    out = np.empty((N, K, 4))
+    h = np.empty(K)
+    delta = np.empty(K)
+    m = np.empty(K)
+    for n in range(N):
+        for k in range(K):
+            h[k] = (x[n, k + 1] if k < K - 1 else x[n, 0] + 1.0) - x[n, k]
+            delta[k] = (y[n, (k + 1) % K] - y[n, k]) / h[k]
+        for k in range(K):
+            hk, hp = h[k], h[k - 1]
+            dp, dk = delta[k - 1], delta[k]
+            if dp * dk > 0:
+                w1, w2 = 2 * hk + hp, hk + 2 * hp
+                m[k] = (w1 + w2) / (w1 / dp + w2 / dk)
+            else:
+                m[k] = 0.0
+        for k in range(K):
+            y0, y1 = y[n, k], y[n, (k + 1) % K]
+            m0, m1 = m[k] * h[k], m[(k + 1) % K] * h[k]
+            out[n, k, 0] = y0
+            out[n, k, 1] = m0
+            out[n, k, 2] = 3 * (y1 - y0) - 2 * m0 - m1
+            out[n, k, 3] = 2 * (y0 - y1) + m0 + m1
+    return out

@@ -135,54 +135,69 @@ class Rig:
     @classmethod
     def build(cls, skeletons: Sequence[Skeleton]) -> "Rig":
         rest = np.stack([s.joint_positions for s in skeletons])  # (B, J, 3)
+        # Every segment the rig needs, in one gather: (B, NSEG, 3) vectors and lengths.
+        v = rest[:, _SEG_B] - rest[:, _SEG_A]
+        n = np.sqrt(np.einsum("bsi,bsi->bs", v, v))
+        u = v / np.maximum(n, 1e-12)[..., None]
+        below = np.arctan2(-v[..., 2], v[..., 1])  # (B, NSEG) angle below the forward horizontal
+        # Poles: the middle joint's offset perpendicular to root -> end (hip/knee/ankle, shoulder/elbow/wrist).
+        r, j, e = rest[:, _POLE[:, 0]], rest[:, _POLE[:, 1]], rest[:, _POLE[:, 2]]  # (B, 4, 3)
+        ue = e - r
+        ue = ue / np.maximum(np.sqrt(np.einsum("bsi,bsi->bs", ue, ue)), 1e-12)[..., None]
+        pole = (j - r) - np.einsum("bsi,bsi->bs", j - r, ue)[..., None] * ue  # (B, 4, 3): knee l, r, elbow l, r
 
-        def P(name):
-            return rest[:, JOINT[name]]
+        def turn(a, b):
+            return sagittal_turn(v[:, _SEG[a]], v[:, _SEG[b]])
 
-        def seg(a, b):
-            return np.linalg.norm(P(b) - P(a), axis=-1)
-
-        lh = np.stack([seg("hip_l", "knee_l"), seg("knee_l", "ankle_l"), seg("ankle_l", "mtp_l"), seg("mtp_l", "toe_tip_l")], -1)
-        lf = np.stack([seg("scapula_end_l", "shoulder_l"), seg("shoulder_l", "elbow_l"), seg("elbow_l", "wrist_l"),
-                       seg("wrist_l", "mcp_l"), seg("mcp_l", "fingertip_l")], -1)
-
-        def lat(a, b):
-            return np.stack([_unit(P(f"{b}_{s}") - P(f"{a}_{s}"))[:, 0] for s in SIDES], -1)
-
-        def pole(a, m, b):
-            out = []
-            for s in SIDES:
-                r, j, e = P(f"{a}_{s}"), P(f"{m}_{s}"), P(f"{b}_{s}")
-                u = _unit(e - r)
-                v = (j - r) - np.sum((j - r) * u, -1, keepdims=True) * u
-                out.append(v)
-            return np.stack(out, 1)
-
-        def angle(a, b):
-            return _below(P(b) - P(a))
-
-        def turn(a, m, b):
-            return sagittal_turn(P(m) - P(a), P(b) - P(m))
-
-        rest_bend = np.stack([turn("hip_l", "knee_l", "ankle_l"), turn("knee_l", "ankle_l", "mtp_l"),
-                              turn("scapula_end_l", "shoulder_l", "elbow_l"), turn("shoulder_l", "elbow_l", "wrist_l")], -1)
+        rest_bend = np.stack([turn("hip_knee", "knee_ankle"), turn("knee_ankle", "ankle_mtp"),
+                              turn("scap_shoulder", "shoulder_elbow"), turn("shoulder_elbow", "elbow_wrist")], -1)
         bend = np.sign(rest_bend)
         bend = np.where(bend == 0, np.array([-1.0, 1.0, -1.0, 1.0]), bend)
         posture = np.array([("unguligrade", "digitigrade", "plantigrade").index(s.foot_posture) for s in skeletons])
+        L = n[:, [_SEG[k] for k in _LEN]]  # (B, 9)
+
+        def lat(name):
+            return u[:, [_SEG[name], _SEG[name + "_r"]], 0]
+
+        def col(name):
+            return n[:, _SEG[name]]
+
         return cls(
-            rest=rest, lengths_hind=lh, lengths_fore=lf,
-            lat_toe=lat("mtp", "toe_tip"), lat_meta=lat("ankle", "mtp"),
-            lat_finger=lat("mcp", "fingertip"), lat_metacarpal=lat("wrist", "mcp"),
-            pole_knee=pole("hip", "knee", "ankle"), pole_elbow=pole("shoulder", "elbow", "wrist"),
-            alpha_hind=angle("mtp_l", "toe_tip_l"), beta_hind=angle("ankle_l", "mtp_l"),
-            alpha_fore=angle("mcp_l", "fingertip_l"), beta_fore=angle("wrist_l", "mcp_l"),
-            swing_rest=angle("scapula_end_l", "wrist_l"),
-            tri_hind=np.stack([seg("hip_l", "ankle_l"), seg("ankle_l", "toe_tip_l")], -1),
-            tri_fore=np.stack([seg("scapula_end_l", "wrist_l"), seg("wrist_l", "fingertip_l")], -1),
-            bend_sign=bend, rest_bend=rest_bend, rest_wrist=turn("elbow_l", "wrist_l", "mcp_l"), hip_height=P("hip_l")[:, 2], shoulder_y=P("shoulder_l")[:, 1],
-            width_hind=np.abs(P("toe_tip_l")[:, 0]), width_fore=np.abs(P("fingertip_l")[:, 0]),
+            rest=rest, lengths_hind=L[:, :4], lengths_fore=L[:, 4:],
+            lat_toe=lat("mtp_toe"), lat_meta=lat("ankle_mtp"), lat_finger=lat("mcp_tip"), lat_metacarpal=lat("wrist_mcp"),
+            pole_knee=pole[:, :2], pole_elbow=pole[:, 2:],
+            alpha_hind=below[:, _SEG["mtp_toe"]], beta_hind=below[:, _SEG["ankle_mtp"]],
+            alpha_fore=below[:, _SEG["mcp_tip"]], beta_fore=below[:, _SEG["wrist_mcp"]],
+            swing_rest=below[:, _SEG["scap_wrist"]],
+            tri_hind=np.stack([col("hip_ankle"), col("ankle_toe")], -1),
+            tri_fore=np.stack([col("scap_wrist"), col("wrist_tip")], -1),
+            bend_sign=bend, rest_bend=rest_bend, rest_wrist=turn("elbow_wrist", "wrist_mcp"),
+            hip_height=rest[:, JOINT["hip_l"], 2], shoulder_y=rest[:, JOINT["shoulder_l"], 1],
+            width_hind=np.abs(rest[:, JOINT["toe_tip_l"], 0]), width_fore=np.abs(rest[:, JOINT["fingertip_l"], 0]),
             posture=posture,
         )
+
+
+# Segments Rig.build measures (name -> (from, to) on the left side; "_r" the right side's).
+_SEG_DEF = {
+    "hip_knee": ("hip", "knee"), "knee_ankle": ("knee", "ankle"), "ankle_mtp": ("ankle", "mtp"),
+    "mtp_toe": ("mtp", "toe_tip"), "scap_shoulder": ("scapula_end", "shoulder"), "shoulder_elbow": ("shoulder", "elbow"),
+    "elbow_wrist": ("elbow", "wrist"), "wrist_mcp": ("wrist", "mcp"), "mcp_tip": ("mcp", "fingertip"),
+    "hip_ankle": ("hip", "ankle"), "ankle_toe": ("ankle", "toe_tip"), "scap_wrist": ("scapula_end", "wrist"),
+    "wrist_tip": ("wrist", "fingertip"),
+}
+_SEG: dict[str, int] = {}
+_pairs = []
+for _name, (_a, _b) in _SEG_DEF.items():
+    for _s, _suffix in (("l", ""), ("r", "_r")):
+        _SEG[_name + _suffix] = len(_pairs)
+        _pairs.append((JOINT[f"{_a}_{_s}"], JOINT[f"{_b}_{_s}"]))
+_SEG_A = np.array([p[0] for p in _pairs])
+_SEG_B = np.array([p[1] for p in _pairs])
+_LEN = ("hip_knee", "knee_ankle", "ankle_mtp", "mtp_toe", "scap_shoulder", "shoulder_elbow", "elbow_wrist",
+        "wrist_mcp", "mcp_tip")
+_POLE = np.array([[JOINT[f"{a}_{s}"] for a in trio] for trio in (("hip", "knee", "ankle"), ("shoulder", "elbow", "wrist"))
+                  for s in SIDES])  # (4, 3): knee l, r, elbow l, r
 
 
 def stack_params(params: Sequence[WalkParams]) -> dict[str, np.ndarray]:
@@ -538,9 +553,9 @@ class WalkGenerator:
         o = np.argsort(x, -1)
         self.ks = (np.take_along_axis(x, o, -1), np.take_along_axis(v, o, -1))  # (B, S, 3)
         # Interpolants built once per key set (slopes and cubic coefficients precomputed).
-        self.ip_body = PeriodicPchip(*self.kp)
-        self.ip_neck = PeriodicPchip(*self.kn)
-        self.ip_scap = PeriodicPchip(*self.ks)
+        self.ip_body = PeriodicPchip(*self.kp, kernels=self._k)
+        self.ip_neck = PeriodicPchip(*self.kn, kernels=self._k)
+        self.ip_scap = PeriodicPchip(*self.ks, kernels=self._k)
         self._sel = np.arange(self.B) if sel is None else np.asarray(sel, np.int64)
         if self._k is not None:
             self._pack_body()
@@ -663,8 +678,8 @@ class WalkGenerator:
                 beta=np.stack(b_keys, -1),
             )
             fk = self.foot[limb]
-            fk["ip_alpha"] = PeriodicPchip(fk["w"], fk["alpha"])
-            fk["ip_beta"] = PeriodicPchip(fk["beta_w"], fk["beta"])
+            fk["ip_alpha"] = PeriodicPchip(fk["w"], fk["alpha"], kernels=self._k)
+            fk["ip_beta"] = PeriodicPchip(fk["beta_w"], fk["beta"], kernels=self._k)
 
     def _chain(self, limb, body, alpha, beta, tgt, repair=True):
         """Limb chains for both sides at the frames of ``body`` (B, N); alpha, beta: (B, S, N);

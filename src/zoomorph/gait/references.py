@@ -14,7 +14,7 @@ from pathlib import Path
 
 from zoomorph.errors import ZoomorphError
 from zoomorph.gait.params import WalkParams
-from zoomorph.skeleton.library import animal, animals, read_toml
+from zoomorph.skeleton.library import animal, animals, library_key, read_toml
 from zoomorph.skeleton.model import Skeleton
 from zoomorph.skeleton.morphology import MorphologySpace
 
@@ -58,8 +58,8 @@ def reference_walk(name: str) -> WalkParams:
 
 
 @lru_cache(maxsize=8)
-def _space(library_key: tuple[str, ...]) -> MorphologySpace:
-    return MorphologySpace.fit(animals(list(library_key) or None))
+def _space(key: tuple) -> MorphologySpace:
+    return MorphologySpace.fit(animals([d for d, _ in key[:-1]] or None))
 
 
 def choose_reference(sk: Skeleton, library=None) -> tuple[str, float]:
@@ -75,8 +75,7 @@ def choose_reference(sk: Skeleton, library=None) -> tuple[str, float]:
             ref = None
         if ref is not None and (ref.locations == sk.locations).all():
             return sk.name, 0.0
-    key = tuple(str(p) for p in ([library] if isinstance(library, (str, os.PathLike)) else (library or [])))
-    space = _space(key)
+    space = _space(library_key(library))  # user folders and ZOOMORPH_LIBRARY included
     cands = [n for n in st if n in space.names]
     if not cands:
         return "horse", float("nan")

@@ -100,9 +100,27 @@ def library_dirs(library: str | os.PathLike[str] | Iterable[str | os.PathLike[st
 def _files(dirs: list[Path]) -> dict[str, Path]:
     out: dict[str, Path] = {}
     for d in reversed(dirs):  # later (higher precedence) folders overwrite
-        for f in sorted(d.glob("*.toml")):
-            out[f.stem] = f
+        out.update(_listing(str(d), _mtime(d)))
     return out
+
+
+def _mtime(d: Path) -> int:
+    try:
+        return d.stat().st_mtime_ns
+    except OSError:
+        return -1
+
+
+def library_key(library=None) -> tuple:
+    """A key that changes whenever the library's folders or their contents change (adding,
+    removing or saving an animal renames into a folder, which updates its mtime)."""
+    return tuple((str(d), _mtime(d)) for d in library_dirs(library))
+
+
+@lru_cache(maxsize=64)
+def _listing(d: str, mtime_ns: int) -> dict[str, Path]:
+    """``*.toml`` files of one folder (cached per folder modification time)."""
+    return {f.stem: f for f in sorted(Path(d).glob("*.toml"))}
 
 
 @lru_cache(maxsize=256)

@@ -3,8 +3,10 @@
     .venv/bin/python bench/bench_walk.py [--batch 1000] [--repeat 20]
 
 1. one animal (horse), one 60 fps cycle, from skeleton to Motion (keys, heuristics, IK,
-   rotations, quaternions);
-2. a batch of random plausible animals in one generator (animal-cycles per second);
+   rotations, quaternions), with the compiled kernels and with the numpy reference;
+2. a batch of random plausible animals in one generator (animal-cycles per second), split into
+   building the keys and evaluating the poses; the first batch of a process also pays for the
+   first touch of its output memory (large on a VM), so the figure is the median of repeats;
 3. pose evaluations per second of a built generator (frames per second of output);
 4. our analytic leg IK against ikpy (numerical) on the same 2-bone targets: speed ratio and
    position error.
@@ -35,21 +37,41 @@ def _time(fn, repeat):
 
 def bench_one(repeat):
     horse = zm.animal("horse")
-    med, best = _time(lambda: zm.walk(horse, fps=60), repeat)
     m = zm.walk(horse, fps=60)
-    print(f"one cycle, horse, {m.n_frames} frames at 60 fps: median {med * 1e3:.2f} ms, best {best * 1e3:.2f} ms "
-          f"(target <= 2 ms)")
+    for _ in range(10):  # warm-up (JIT cache load, allocator)
+        zm.walk(horse, fps=60)
+    med, best = _time(lambda: zm.walk(horse, fps=60), repeat)
+    print(f"one cycle, horse, {m.n_frames} frames at 60 fps ({m.generator.kernel} kernels): median "
+          f"{med * 1e3:.2f} ms, best {best * 1e3:.2f} ms (target <= 2 ms)")
+    p = walk_params(horse)[0]
+    t = np.arange(m.n_frames) * (p.period / m.n_frames)
+    med_np, _ = _time(lambda: WalkGenerator([horse], [p], kernel="numpy").evaluate(t), max(3, repeat // 10))
+    print(f"    same cycle with the numpy reference generator: median {med_np * 1e3:.2f} ms")
 
 
-def bench_batch(n):
+def bench_batch(n, repeat=3):
     space = zm.morphology_space()
     sks = [space.sample(i) for i in range(n)]
     ps = [walk_params(s)[0] for s in sks]
-    t0 = time.perf_counter()
-    r = walk_batch(sks, ps, fps=60)
-    dt = time.perf_counter() - t0
-    print(f"batch of {n} random animals, {r.positions.shape[1]} frames each: {dt:.2f} s, "
-          f"{n / dt:,.0f} animal-cycles/s (target >= 10,000)")
+    builds, evals, totals = [], [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        gen = WalkGenerator(sks, ps)
+        t1 = time.perf_counter()
+        periods = 1.0 / gen.p["cadence"]
+        F = max(2, int(round(60 * float(np.median(periods)))))
+        gen.evaluate(periods[:, None] * (np.arange(F)[None, :] / F))
+        t2 = time.perf_counter()
+        builds.append(t1 - t0)
+        evals.append(t2 - t1)
+        totals.append(t2 - t0)
+    dt = statistics.median(totals)
+    lowered = int((gen.lowered.sum(1) > 0).sum())
+    print(f"batch of {n} random animals, {F} frames each ({gen.kernel} kernels): {dt:.3f} s, "
+          f"{n / dt:,.0f} animal-cycles/s (target >= 10,000); build {statistics.median(builds) * 1e3:.0f} ms "
+          f"({lowered} animals carried lower), evaluate {statistics.median(evals) * 1e3:.0f} ms; "
+          f"first run {totals[0]:.3f} s")
+
 
 
 def bench_eval(repeat):
@@ -107,7 +129,7 @@ def main():
     ap.add_argument("--repeat", type=int, default=20)
     a = ap.parse_args()
     bench_one(a.repeat)
-    bench_batch(a.batch)
+    bench_batch(a.batch, max(3, a.repeat // 5))
     bench_eval(a.repeat)
     bench_ik()
 

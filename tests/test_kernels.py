@@ -1,0 +1,137 @@
+"""The compiled walk kernels (numba) against the numpy generator, their specification.
+
+Every field of the walk must agree to 1e-9 (positions in metres, quaternions), and every
+discrete decision (contacts, reachability, planted pivot, how far the body is lowered) must be
+the same, for every library animal and for random plausible animals at random speeds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import zoomorph as zm
+from zoomorph.gait import generator as G
+from zoomorph.gait.api import walk_params
+from zoomorph.gait.generator import WalkGenerator
+from zoomorph.gait.interp import PeriodicPchip
+from zoomorph.skeleton.library import animal_names
+
+kernels = pytest.importorskip("zoomorph.gait._kernels", reason="numba not installed")
+
+FIELDS = ("positions", "q_world", "q_local", "t_local", "targets")
+EXACT = ("contacts", "reachable", "pivot")
+
+
+def _pair(sks, ps, fps=60.0, travel=True):
+    gk = WalkGenerator(sks, ps, travel=travel, kernel="numba")
+    gn = WalkGenerator(sks, ps, travel=travel, kernel="numpy")
+    periods = 1.0 / gn.p["cadence"]
+    F = max(2, int(round(fps * float(np.median(periods)))))
+    t = periods[:, None] * (np.arange(F)[None, :] / F)
+    return gk, gn, gk.evaluate(t), gn.evaluate(t)
+
+
+def _assert_same(gk, gn, rk, rn):
+    assert gk.kernel == "numba" and gn.kernel == "numpy"
+    np.testing.assert_allclose(gk.lowered, gn.lowered, atol=1e-12)
+    np.testing.assert_allclose(gk.head_raised, gn.head_raised, atol=1e-12)
+    for f in FIELDS:
+        a, b = getattr(rk, f), getattr(rn, f)
+        assert a.shape == b.shape, f
+        assert np.all(np.isfinite(a)), f
+        assert np.abs(a - b).max() <= 1e-9, (f, np.abs(a - b).max())
+    for f in EXACT:
+        np.testing.assert_array_equal(getattr(rk, f), getattr(rn, f), err_msg=f)
+    for limb in ("hind", "fore"):
+        for k in ("alpha", "beta"):
+            np.testing.assert_allclose(gk.foot[limb][k], gn.foot[limb][k], atol=1e-12, err_msg=f"{limb} {k}")
+
+
+@pytest.mark.parametrize("name", animal_names())
+def test_kernels_match_numpy_for_every_library_animal(name):
+    sk = zm.animal(name)
+    p = walk_params(sk)[0]
+    _assert_same(*_pair([sk], [p]))
+
+
+def test_kernels_match_numpy_for_a_batch_in_place():
+    """A batch large enough for the parallel kernels, with the walk in place."""
+    space = zm.morphology_space()
+    sks = [space.sample(1000 + i) for i in range(40)]
+    ps = [walk_params(s)[0] for s in sks]
+    gk, gn, rk, rn = _pair(sks, ps, travel=False)
+    assert 40 * rk.positions.shape[1] >= kernels.PARALLEL_WORK
+    _assert_same(gk, gn, rk, rn)
+    assert np.abs(rk.positions[..., 1]).max() < 10 * max(s.hip_height for s in sks)  # not travelling
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), froude=st.floats(0.05, 0.4), temperature=st.floats(0.5, 1.3))
+def test_kernels_match_numpy_for_random_animals_and_speeds(seed, froude, temperature):
+    sk = zm.morphology_space().sample(seed, temperature=temperature)
+    p = walk_params(sk, froude=froude)[0]
+    _assert_same(*_pair([sk], [p], fps=30.0))
+
+
+def test_pchip_coefficients_match_numpy():
+    rng = np.random.default_rng(3)
+    x = np.sort(rng.uniform(0, 1, (7, 5)), -1)
+    y = rng.normal(size=(7, 5, 3))
+    a = PeriodicPchip(x, y)
+    b = PeriodicPchip(x, y, kernels=kernels)
+    np.testing.assert_allclose(b.coef, a.coef, atol=1e-12)
+    u = rng.uniform(-1, 2, (7, 50))
+    np.testing.assert_allclose(b(u), a(u), atol=1e-12)
+
+
+def test_kernel_constants_are_the_generators():
+    for name in ("REACH", "BEND_MARGIN", "WRIST_LOCK", "FLAT_AT", "HEEL_OFF_AT", "PRE_LAND"):
+        assert getattr(kernels, name) == getattr(G, name), name
+    np.testing.assert_array_equal(kernels.HIND_IDX, G._HIND_IDX)
+    np.testing.assert_array_equal(kernels.FORE_IDX, G._FORE_IDX)
+
+
+def test_kernel_choice_is_explicit(monkeypatch):
+    sk = zm.animal("cat")
+    p = walk_params(sk)[0]
+    with pytest.raises(ValueError, match="kernel must be one of"):
+        WalkGenerator([sk], [p], kernel="fortran")
+    monkeypatch.setenv("ZOOMORPH_KERNEL", "numpy")
+    assert WalkGenerator([sk], [p]).kernel == "numpy"
+    with pytest.raises(ValueError, match="needs numba"):
+        WalkGenerator([sk], [p], kernel="numba")
+    monkeypatch.delenv("ZOOMORPH_KERNEL")
+    assert WalkGenerator([sk], [p]).kernel == "numba"
+    assert zm.walk(sk).generator.kernel == "numba"
+
+
+@pytest.mark.parametrize("name, before_mm", [("rhino", 36.3), ("brown_bear", 35.1), ("african_elephant", 14.4)])
+def test_lowering_takes_only_what_the_legs_need(name, before_mm):
+    """Regression: the 2.5 deg beta grid put the contact key a few mm past the probe's reach
+    limit whatever the pelvis height, so the lowering loop ran all its rounds and carried these
+    animals 14-36 mm lower than their reference walks. Now the keys respect the limit and the
+    loop stops when the deficit no longer shrinks."""
+    sk = zm.animal(name)
+    gen = WalkGenerator([sk], [walk_params(sk)[0]])
+    assert gen.lowered.max() * 1000 < min(10.0, before_mm / 3)
+
+
+def test_random_animals_are_not_lowered_far_past_their_first_deficit():
+    space = zm.morphology_space()
+    sks = [space.sample(i) for i in range(60)]
+    ps = [walk_params(s)[0] for s in sks]
+    gen = WalkGenerator(sks, ps)
+    # The first probe's deficits: the walk keyed with the unlowered parameters.
+    g0 = WalkGenerator(sks, ps)
+    g0.p = G.stack_params(ps)
+    g0._pack_static()
+    g0._keys()
+    dh, df, _ = g0._reach_deficit(np.arange(len(sks)))
+    bound = 3.0 * np.stack([dh, df], -1) + 2e-3 * np.array([[s.hip_height for s in sks]]).T
+    assert np.all(gen.lowered <= bound + 1e-9), np.max(gen.lowered - bound)
+    assert math.isfinite(float(gen.lowered.sum()))

@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from zoomorph.gait.api import _frames
+from zoomorph.gait.api import frame_times
 from zoomorph.gait.generator import WalkGenerator
 from zoomorph.gait.references import choose_reference
 from zoomorph.motion import pose_from_result
@@ -70,7 +70,7 @@ def stages(session: dz.Session, repeat: int) -> dict[str, list[float]]:
         t3 = time.perf_counter()
         gen = WalkGenerator([d.skeleton], [p], travel=False)
         t4 = time.perf_counter()
-        t, _ = _frames(p.period, dz.FPS)
+        t, _ = frame_times(p.period, dz.FPS)
         res = gen.evaluate(t)
         t5 = time.perf_counter()
         pose_from_result(res, 0)

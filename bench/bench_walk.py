@@ -46,7 +46,7 @@ def bench_one(repeat):
     p = walk_params(horse)[0]
     t = np.arange(m.n_frames) * (p.period / m.n_frames)
     med_np, _ = _time(lambda: WalkGenerator([horse], [p], kernel="numpy").evaluate(t), max(3, repeat // 10))
-    print(f"    same cycle with the numpy reference generator: median {med_np * 1e3:.2f} ms")
+    print(f"    keys + 70 poses with the numpy reference generator: median {med_np * 1e3:.2f} ms")
 
 
 def bench_batch(n, repeat=3):

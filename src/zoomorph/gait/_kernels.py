@@ -398,6 +398,20 @@ def _circle_circle(c1y, c1z, r1, c2y, c2z, r2, py, pz):
 
 
 @_jit
+def _reach_repair(joint, length, lat, top, end, reach):
+    """Turn the bone joint -> end (metatarsus about the MTP, metacarpal about the MCP) until
+    ``end`` is within ``reach`` of ``top`` (hip, shoulder): circle (joint, length) meets circle
+    (top, reach) in end's sagittal plane. Returns the new angle below horizontal, the new end
+    and whether the circles met."""
+    s = math.sqrt(max(0.0, 1.0 - lat * lat))
+    dx = end[0] - top[0]
+    r2 = math.sqrt(max(reach * reach - dx * dx, 1e-12))
+    hy, hz, ok = _circle_circle(joint[1], joint[2], length * s, top[1], top[2], r2, end[1], end[2])
+    beta = math.atan2(-(joint[2] - hz), joint[1] - hy)
+    return beta, _sub(joint, _mul(_dir(beta, lat), length)), ok
+
+
+@_jit
 def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle_rest):
     """generator._hind_chain: knee, ankle, mtp, toe, beta, reachable, ankle_goal."""
     mtp = _sub(toe, _mul(_dir(alpha, lat_toe), L[3]))
@@ -406,12 +420,7 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
     ok = True
     if repair:
         if _norm(_sub(ankle, hip)) > reach:
-            s = math.sqrt(max(0.0, 1.0 - lat_meta * lat_meta))
-            dx = ankle[0] - hip[0]
-            r2 = math.sqrt(max(reach * reach - dx * dx, 1e-12))
-            hy, hz, ok = _circle_circle(mtp[1], mtp[2], L[2] * s, hip[1], hip[2], r2, ankle[1], ankle[2])
-            beta = math.atan2(-(mtp[2] - hz), mtp[1] - hy)
-            ankle = _sub(mtp, _mul(_dir(beta, lat_meta), L[2]))
+            beta, ankle, ok = _reach_repair(mtp, L[2], lat_meta, hip, ankle, reach)
     knee, end, reach_ok = _two_bone(hip, ankle, L[0], L[1], pole)
     goal = ankle
     if repair:
@@ -449,12 +458,7 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
             break
         if not (_norm(_sub(wrist, shoulder)) > reach):
             break
-        s = math.sqrt(max(0.0, 1.0 - lat_mc * lat_mc))
-        dx = wrist[0] - shoulder[0]
-        r2 = math.sqrt(max(reach * reach - dx * dx, 1e-12))
-        hy, hz, ok = _circle_circle(mcp[1], mcp[2], L[3] * s, shoulder[1], shoulder[2], r2, wrist[1], wrist[2])
-        beta = math.atan2(-(mcp[2] - hz), mcp[1] - hy)
-        wrist = _sub(mcp, _mul(_dir(beta, lat_mc), L[3]))
+        beta, wrist, ok = _reach_repair(mcp, L[3], lat_mc, shoulder, wrist, reach)
     elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
     if not reach_ok:
         mcp = _add(end, _mul(_dir(beta, lat_mc), L[3]))

@@ -11,10 +11,11 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import zoomorph as zm
+from zoomorph.errors import ZoomorphError
 from zoomorph.gait import generator as G
 from zoomorph.gait.api import walk_params
 from zoomorph.gait.generator import WalkGenerator
@@ -74,7 +75,11 @@ def test_kernels_match_numpy_for_a_batch_in_place():
 @given(seed=st.integers(0, 10_000), froude=st.floats(0.05, 0.4), temperature=st.floats(0.5, 1.3))
 def test_kernels_match_numpy_for_random_animals_and_speeds(seed, froude, temperature):
     sk = zm.morphology_space().sample(seed, temperature=temperature)
-    p = walk_params(sk, froude=froude)[0]
+    try:
+        p = walk_params(sk, froude=froude)[0]
+    except ZoomorphError as e:  # e.g. so fast that this animal would trot: refused, not a walk
+        assume("trot" not in str(e))
+        raise
     _assert_same(*_pair([sk], [p], fps=30.0))
 
 

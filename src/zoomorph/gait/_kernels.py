@@ -334,6 +334,17 @@ def _target(b, limb, side, w, sc, offs):
 
 
 @_jit
+def _foot(b, limb, side, u, sc, offs, fx, fc, fk):
+    """One foot at body phase u: local phase w, tip target, planted pivot, and the alpha / beta
+    of its keys minus the plantigrade heel pitch (generator._limb_targets + _limb_chain)."""
+    w = np.mod(u - sc[b, PH_HL + 2 * limb + side], 1.0)
+    tgt, pitch, pv = _target(b, limb, side, w, sc, offs)
+    alpha = _foot_angle(b, limb, 0, side, w, fx, fc, fk) - pitch
+    beta = _foot_angle(b, limb, 1, side, w, fx, fc, fk) - pitch
+    return w, tgt, pv, alpha, beta
+
+
+@_jit
 def _foot_angle(b, limb, which, side, w, fx, fc, fk):
     k, s = _knot(fx[b, limb, which, side], fk[limb, which], w)
     return _cubic(fc[b, limb, which, side, k], s)
@@ -600,14 +611,9 @@ def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, s
                 girdle = (R_pe[0], R_pe[3], R_pe[6]) if limb == 0 else (R_tr[0], R_tr[3], R_tr[6])
                 for side in range(2):
                     foot = 2 * limb + side
-                    w = np.mod(u - sc[b, PH_HL + foot], 1.0)
-                    tgt, pitch, pv = _target(b, limb, side, w, sc, offs)
-                    alpha = _foot_angle(b, limb, 0, side, w, fx, fc, fk) - pitch
-                    beta = _foot_angle(b, limb, 1, side, w, fx, fc, fk) - pitch
+                    w, tgt, pv, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
                     contacts[b, f, foot] = w < d
-                    targets[b, f, foot, 0] = tgt[0]
-                    targets[b, f, foot, 1] = tgt[1] + 0.0
-                    targets[b, f, foot, 2] = tgt[2]
+                    _put(targets[b, f, foot], tgt)
                     pivot[b, f, foot] = pv
                     if limb == 0:
                         idx = HIND_IDX[side]
@@ -685,10 +691,7 @@ def _probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc
             for limb in range(2):
                 for side in range(2):
                     foot = 2 * limb + side
-                    w = np.mod(u - sc[b, PH_HL + foot], 1.0)
-                    tgt, pitch, _ = _target(b, limb, side, w, sc, offs)
-                    alpha = _foot_angle(b, limb, 0, side, w, fx, fc, fk) - pitch
-                    beta = _foot_angle(b, limb, 1, side, w, fx, fc, fk) - pitch
+                    _, tgt, _, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
                     if limb == 0:
                         hip, _, _, _, _, _, _, goal = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole,
                                                                offs, True)
@@ -696,9 +699,10 @@ def _probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc
                         _put(end[i, foot, k], goal)
                     else:
                         so = so_l if side == 0 else so_r
-                        r = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, True)
-                        _put(top[i, foot, k], r[1])
-                        _put(end[i, foot, k], r[9])
+                        _, sh, _, _, _, _, _, _, _, goal = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L,
+                                                                    lat, pole, offs, True)
+                        _put(top[i, foot, k], sh)
+                        _put(end[i, foot, k], goal)
 
 
 def _search_beta(limb, sel, wk, alpha, beta0, cand, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, out):

@@ -709,7 +709,9 @@ class WalkGenerator:
         wk, alpha, beta0: (B, 2) key phases, toe angles and the formula/rest beta.
         """
         if self._k is not None:
-            out = self._beta.setdefault(limb, np.zeros((self.B, 2, 2)))
+            if limb not in self._beta:
+                self._beta[limb] = np.zeros((self.B, 2, 2))
+            out = self._beta[limb]
             a = self.pk
             k = self._k
             (k.search_beta_parallel if self._sel.size * 250 >= k.PARALLEL_WORK else k.search_beta)(0 if limb == "hind" else 1, self._sel, np.ascontiguousarray(wk, float),

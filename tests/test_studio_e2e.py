@@ -106,7 +106,10 @@ def _set_slider(page, label: str, value: float) -> None:
     box.click()
     box.fill(f"{value:.4f}")
     box.press("Enter")
-    box.blur()
+    # Blur whatever has the focus: the server's answer can re-render this row (new slider
+    # ranges after a skeleton edit) before a locator-based blur finds the old input again.
+    # Callers check that the value arrived (_wait_value).
+    page.evaluate("() => document.activeElement && document.activeElement.blur()")
 
 
 def _pick(page, label: str, option: str) -> None:

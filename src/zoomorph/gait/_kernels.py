@@ -26,6 +26,7 @@ limb 0 = hind, 1 = fore):
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 from numba import njit, prange
@@ -767,9 +768,22 @@ evaluate = _jit(_evaluate)
 probe = _jit(_probe)
 search_beta = _jit(_search_beta)
 _par = njit(cache=True, fastmath=False, error_model="numpy", parallel=True)
-evaluate_parallel = _par(_evaluate)
-probe_parallel = _par(_probe)
-search_beta_parallel = _par(_search_beta)
+
+
+def _twin(f):
+    """A copy of f under another name: numba's on-disk cache keys a function by its name and
+    line, not by its compile flags, so the parallel build of f needs a name of its own (with
+    the same name the serial and parallel kernels would load each other's cached code)."""
+    name = f.__name__ + "_parallel"
+    g = types.FunctionType(f.__code__.replace(co_name=name, co_qualname=name), f.__globals__, name,
+                           f.__defaults__, f.__closure__)
+    g.__doc__ = f.__doc__
+    return g
+
+
+evaluate_parallel = _par(_twin(_evaluate))
+probe_parallel = _par(_twin(_probe))
+search_beta_parallel = _par(_twin(_search_beta))
 #: Batches at least this large (animals x frames for evaluate) use the parallel kernels.
 PARALLEL_WORK = 2000
 

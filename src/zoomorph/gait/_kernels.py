@@ -353,6 +353,20 @@ def _foot_angle(b, limb, which, side, w, fx, fc, fk):
 
 # =========================================================================== IK
 @_jit
+def _two_bone_end(root, target, l1, l2):
+    """_two_bone's end point alone (the target clamped to the chain's reach), same arithmetic."""
+    v = _sub(target, root)
+    d = _norm(v)
+    if d > EPS:
+        n = max(d, EPS)
+        u = (v[0] / n, v[1] / n, v[2] / n)
+    else:
+        u = (0.0, 0.0, -1.0)
+    dc = min(max(d, abs(l1 - l2)), l1 + l2)
+    return (root[0] + dc * u[0], root[1] + dc * u[1], root[2] + dc * u[2])
+
+
+@_jit
 def _two_bone(root, target, l1, l2, pole):
     """generator.two_bone_ik for one chain: joint, end, reachable."""
     v = _sub(target, root)
@@ -674,92 +688,151 @@ def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, s
                     _put(t_local[b, f, j], _mtv(Rp, _sub(_v(P, j), _v(P, p_))))
 
 
-def _probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, top, end, low):
+def _probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, need, low):
     """The reach/skull probe of generator._reach_deficit at phases k / n for animals ``sel``:
-    fills row i (for animal sel[i]) of top (A, 4, n, 3) hip / shoulder, end (A, 4, n, 3) ankle /
-    wrist goals and low (A, n) the lowest of head, brain and snout."""
+    row i (animal sel[i]) of need (A, 2) gets how far the pelvis (0) and the neck (1) must come
+    down so that every hip -> ankle goal (shoulder -> wrist goal) is within the reach limit
+    (max over sides and phases, may be negative), low (A,) the lowest of head, brain and snout."""
     for i in prange(sel.shape[0]):
         b = sel[i]
+        nh, nf, lo = -np.inf, -np.inf, np.inf
+        rb = rest[b]
         for k in range(n):
             u = k / n
             sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
-            head = _add(neck, _mv(R_neck, _sub(_v(rest[b], J_HEAD), _v(rest[b], J_NECK))))
-            lo = head[2]
-            for jj in (J_BRAIN, J_SNOUT):
-                pt = _add(head, _mv(R_head, _sub(_v(rest[b], jj), _v(rest[b], J_HEAD))))
-                lo = min(lo, pt[2])
-            low[i, k] = lo
+            head = _add(neck, _mv(R_neck, _off(rb, J_NECK, J_HEAD)))
+            lo = min(lo, head[2])
+            lo = min(lo, _add(head, _mv(R_head, _off(rb, J_HEAD, J_BRAIN)))[2])
+            lo = min(lo, _add(head, _mv(R_head, _off(rb, J_HEAD, J_SNOUT)))[2])
             for limb in range(2):
                 for side in range(2):
-                    foot = 2 * limb + side
                     _, tgt, _, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
                     if limb == 0:
-                        hip, _, _, _, _, _, _, goal = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole,
+                        top, _, _, _, _, _, _, goal = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole,
                                                                offs, True)
-                        _put(top[i, foot, k], hip)
-                        _put(end[i, foot, k], goal)
+                        nh = max(nh, _need(top, goal, sc[b, LIM_H]))
                     else:
                         so = so_l if side == 0 else so_r
-                        _, sh, _, _, _, _, _, _, _, goal = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L,
-                                                                    lat, pole, offs, True)
-                        _put(top[i, foot, k], sh)
-                        _put(end[i, foot, k], goal)
+                        _, top, _, _, _, _, _, _, _, goal = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L,
+                                                                     lat, pole, offs, True)
+                        nf = max(nf, _need(top, goal, sc[b, LIM_F]))
+        need[i, 0] = nh
+        need[i, 1] = nf
+        low[i] = lo
 
 
-def _search_beta(limb, sel, wk, alpha, beta0, cand, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, out):
-    """generator._search_beta for animals ``sel``: out[b, side, key] (key 0 contact, 1 release)."""
+@_jit
+def _need(top, end, reach):
+    """Drop of the girdle point ``top`` that brings ``end`` within ``reach`` of it."""
+    dx, dy = end[0] - top[0], end[1] - top[1]
+    room = math.sqrt(max(reach * reach - (dx * dx + dy * dy), 0.0))
+    return (top[2] - end[2]) - room
+
+
+def _search_beta(limb, sel, wk, alpha, beta0, cand, order, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, out):
+    """generator._search_beta for animals ``sel``: out[b, side, key] (key 0 contact, 1 release).
+
+    Same choice as the numpy search over all candidates, with less work: the release key takes
+    the first feasible candidate in ``order`` (by |offset|, then index: argmin's tie rule); the
+    contact key prices every candidate from its foot chain's end (cheap: no knee, no turns) and
+    runs the full feasibility checks in increasing cost (then index) until one passes."""
     C = cand.shape[0]
     for i in prange(sel.shape[0]):
         b = sel[i]
+        cost = np.empty(C)
         for side in range(2):
             for key in range(2):
                 u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk[b, key], 1.0)
                 sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+                so = so_l if side == 0 else so_r
                 tgt, _, _ = _target(b, limb, side, wk[b, key], sc, offs)
                 al = alpha[b, key]
-                best = np.inf
                 chosen = beta0[b, key]
-                for c in range(C):
-                    be = beta0[b, key] + cand[c]
-                    if limb == 0:
-                        hip, knee, ankle, mtp, toe, _, _, _ = _hind_at(b, side, sac, R_pe, tgt, al, be, sc, L, lat,
-                                                                      pole, offs, False)
-                        dist = _norm(_sub(ankle, hip))
-                        ok = dist <= sc[b, LIM_H]
-                        tk = _turn(_sub(knee, hip), _sub(ankle, knee))
-                        ta = _turn(_sub(ankle, knee), _sub(mtp, ankle))
-                        ok = ok and (_unwrap(tk, sc[b, RB0]) * sc[b, BS0] > BEND_MARGIN)
-                        ok = ok and (_unwrap(ta, sc[b, RB1]) * sc[b, BS1] > BEND_MARGIN)
-                        t0, t1 = dist, _norm(_sub(tgt, ankle))
-                        r0, r1 = sc[b, TRI_H0], sc[b, TRI_H1]
-                    else:
-                        so = so_l if side == 0 else so_r
-                        scap, sh, el, wr, mc, tp, _, _, _, _ = _fore_at(b, side, spine, R_tr, so, tgt, al, be, sc, L,
-                                                                        lat, pole, offs, False)
-                        ok = _norm(_sub(wr, sh)) <= sc[b, LIM_F]
-                        ts = _turn(_sub(sh, scap), _sub(el, sh))
-                        e = _sub(wr, el)
-                        te = _turn(_sub(el, sh), e)
-                        ok = ok and (_unwrap(ts, sc[b, RB2]) * sc[b, BS2] > BEND_MARGIN)
-                        ok = ok and (_unwrap(te, sc[b, RB3]) * sc[b, BS3] > BEND_MARGIN)
-                        m = _sub(mc, wr)
-                        fv = _sub(tp, mc)
-                        close = _sub(el, tp)
-                        c0, c1, c2, c3 = _turn(e, m), _turn(m, fv), _turn(fv, close), _turn(close, e)
-                        tol = math.radians(2.0)
-                        convex = ((c0 >= -tol and c1 >= -tol and c2 >= -tol and c3 >= -tol)
-                                  or (c0 <= tol and c1 <= tol and c2 <= tol and c3 <= tol))
-                        wt = _unwrap(c0, sc[b, REST_WRIST])
-                        ok = ok and convex and (wt <= sc[b, REST_WRIST] + WRIST_LOCK)
-                        t0, t1 = _norm(_sub(wr, scap)), _norm(_sub(tgt, wr))
-                        r0, r1 = sc[b, TRI_F0], sc[b, TRI_F1]
-                    ok = ok and (be > math.radians(1)) and (be < math.radians(179))
-                    if ok:
-                        cost = (t0 - r0) ** 2 + (t1 - r1) ** 2 if key == 0 else abs(cand[c])
-                        if cost < best:
-                            best = cost
+                if key == 1:
+                    for c in order:
+                        be = beta0[b, key] + cand[c]
+                        if _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
                             chosen = be
+                            break
+                else:
+                    for c in range(C):
+                        be = beta0[b, key] + cand[c]
+                        cost[c] = _contact_cost(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat,
+                                                pole, offs)
+                    for _ in range(C):
+                        best, c = np.inf, -1
+                        for cc in range(C):
+                            if cost[cc] < best:
+                                best, c = cost[cc], cc
+                        if c < 0:
+                            break
+                        be = beta0[b, key] + cand[c]
+                        if _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
+                            chosen = be
+                            break
+                        cost[c] = np.inf
                 out[b, side, key] = chosen
+
+
+@_jit
+def _contact_cost(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
+    """Distance of a candidate's key triangle from the rest triangle, +inf where the reach or
+    the angle range already rule it out (the remaining checks need the knee / elbow)."""
+    if not ((be > math.radians(1)) and (be < math.radians(179))):
+        return np.inf
+    if limb == 0:
+        hip = _add(sac, _mv(R_pe, _v(offs[b, 0], side)))
+        Lb = L[b, 0]
+        mtp = _sub(tgt, _mul(_dir(al, lat[b, 0, side, 0]), Lb[3]))
+        ankle = _two_bone_end(hip, _sub(mtp, _mul(_dir(be, lat[b, 0, side, 1]), Lb[2])), Lb[0], Lb[1])
+        dist = _norm(_sub(ankle, hip))
+        if not dist <= sc[b, LIM_H]:
+            return np.inf
+        return (dist - sc[b, TRI_H0]) ** 2 + (_norm(_sub(tgt, ankle)) - sc[b, TRI_H1]) ** 2
+    o = _v(offs[b, 1], side)
+    scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
+    Lb = L[b, 1]
+    mcp = _sub(tgt, _mul(_dir(al, lat[b, 1, side, 0]), Lb[4]))
+    wrist = _sub(mcp, _mul(_dir(be, lat[b, 1, side, 1]), Lb[3]))
+    sw = _below(_mtv(R_tr, _sub(wrist, scap)))
+    R_scap = _mm(R_tr, _rx(-sc[b, SCAP_SWING] * (sw - sc[b, SWING_REST])))
+    sh = _add(scap, _mv(R_scap, _v(offs[b, 2], side)))
+    wr = _two_bone_end(sh, wrist, Lb[1], Lb[2])
+    if not _norm(_sub(wr, sh)) <= sc[b, LIM_F]:
+        return np.inf
+    return (_norm(_sub(wr, scap)) - sc[b, TRI_F0]) ** 2 + (_norm(_sub(tgt, wr)) - sc[b, TRI_F1]) ** 2
+
+
+@_jit
+def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
+    """A beta candidate at a key: reachable, not hyperextended, forelimb arc convex and carpus
+    not past its lock (generator._search_beta's ``ok``)."""
+    if limb == 0:
+        hip, knee, ankle, mtp, toe, _, _, _ = _hind_at(b, side, sac, R_pe, tgt, al, be, sc, L, lat, pole, offs, False)
+        ok = _norm(_sub(ankle, hip)) <= sc[b, LIM_H]
+        tk = _turn(_sub(knee, hip), _sub(ankle, knee))
+        ta = _turn(_sub(ankle, knee), _sub(mtp, ankle))
+        ok = ok and (_unwrap(tk, sc[b, RB0]) * sc[b, BS0] > BEND_MARGIN)
+        ok = ok and (_unwrap(ta, sc[b, RB1]) * sc[b, BS1] > BEND_MARGIN)
+    else:
+        scap, sh, el, wr, mc, tp, _, _, _, _ = _fore_at(b, side, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs,
+                                                        False)
+        ok = _norm(_sub(wr, sh)) <= sc[b, LIM_F]
+        ts = _turn(_sub(sh, scap), _sub(el, sh))
+        e = _sub(wr, el)
+        te = _turn(_sub(el, sh), e)
+        ok = ok and (_unwrap(ts, sc[b, RB2]) * sc[b, BS2] > BEND_MARGIN)
+        ok = ok and (_unwrap(te, sc[b, RB3]) * sc[b, BS3] > BEND_MARGIN)
+        m = _sub(mc, wr)
+        fv = _sub(tp, mc)
+        close = _sub(el, tp)
+        c0, c1, c2, c3 = _turn(e, m), _turn(m, fv), _turn(fv, close), _turn(close, e)
+        tol = math.radians(2.0)
+        convex = ((c0 >= -tol and c1 >= -tol and c2 >= -tol and c3 >= -tol)
+                  or (c0 <= tol and c1 <= tol and c2 <= tol and c3 <= tol))
+        wt = _unwrap(c0, sc[b, REST_WRIST])
+        ok = ok and convex and (wt <= sc[b, REST_WRIST] + WRIST_LOCK)
+    return ok and (be > math.radians(1)) and (be < math.radians(179))
 
 
 # Each kernel twice: serial for one animal (no thread start-up), parallel over animals for

@@ -60,6 +60,8 @@ BEND_MARGIN = math.radians(0.5)
 WRIST_LOCK = math.radians(10.0)
 #: Beta candidates searched around the formula value at the keys (the add-on stepped 10 deg).
 _CANDIDATES = np.radians(np.arange(-75.0, 75.01, 2.5))
+#: The candidates by |offset| (ties: lower index first, as argmin): the release key's search order.
+_BY_OFFSET = np.argsort(np.abs(_CANDIDATES), kind="stable")
 
 
 def _rx(a: np.ndarray) -> np.ndarray:
@@ -715,7 +717,7 @@ class WalkGenerator:
             a = self.pk
             k = self._k
             (k.search_beta_parallel if self._sel.size * 250 >= k.PARALLEL_WORK else k.search_beta)(0 if limb == "hind" else 1, self._sel, np.ascontiguousarray(wk, float),
-                                np.ascontiguousarray(alpha, float), np.ascontiguousarray(beta0, float), _CANDIDATES,
+                                np.ascontiguousarray(alpha, float), np.ascontiguousarray(beta0, float), _CANDIDATES, _BY_OFFSET,
                                 a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"],
                                 a["nc"], a["sx"], a["scc"], out)
             return out.copy()
@@ -815,31 +817,31 @@ class WalkGenerator:
         active = np.asarray(active, np.int64)
         if self._k is not None:
             a, k, A = self.pk, self._k, len(active)
-            top, end = np.empty((A, 4, n, 3)), np.empty((A, 4, n, 3))
-            lowest = np.empty((A, n))
+            need, lowest = np.empty((A, 2)), np.empty(A)
             (k.probe_parallel if A * n >= k.PARALLEL_WORK else k.probe)(
                 active, n, a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"],
-                a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"], top, end, lowest)
-            ends = {"hind": (top[:, :2], end[:, :2]), "fore": (top[:, 2:], end[:, 2:])}
-        else:
-            u = np.broadcast_to(np.arange(n) / n, (B, n))
-            body = self._body(u)
-            head = body["neck"] + _mv(body["R_neck"], (rest[:, JOINT["head"]] - rest[:, JOINT["neck"]])[:, None])
-            lowest = head[..., 2]
-            for nm in ("brain", "snout"):
-                pt = head + _mv(body["R_head"], (rest[:, JOINT[nm]] - rest[:, JOINT["head"]])[:, None])
-                lowest = np.minimum(lowest, pt[..., 2])
-            lowest = lowest[active]
-            ends = {}
-            for limb in ("hind", "fore"):
-                w = np.mod(u[:, None, :] - self.phase[limb][:, :, None], 1.0)
-                tgt, pitch, _ = self._limb_targets(w, limb)
-                ch = self._limb_chain(limb, body, w, tgt, pitch)
-                top, end = (ch["hip"], ch["ankle_goal"]) if limb == "hind" else (ch["shoulder"], ch["wrist_goal"])
-                ends[limb] = top[active], end[active]
+                a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"], need, lowest)
+            out = [np.zeros(B), np.zeros(B)]
+            for li in range(2):
+                out[li][active] = np.maximum(need[:, li], 0.0)
+            low = np.full(B, np.inf)
+            low[active] = lowest
+            return out[0], out[1], low
+        u = np.broadcast_to(np.arange(n) / n, (B, n))
+        body = self._body(u)
+        head = body["neck"] + _mv(body["R_neck"], (rest[:, JOINT["head"]] - rest[:, JOINT["neck"]])[:, None])
+        lowest = head[..., 2]
+        for nm in ("brain", "snout"):
+            pt = head + _mv(body["R_head"], (rest[:, JOINT[nm]] - rest[:, JOINT["head"]])[:, None])
+            lowest = np.minimum(lowest, pt[..., 2])
+        lowest = lowest[active]
         out = []
         for li, limb in enumerate(("hind", "fore")):
-            top, end = ends[limb]  # (A, S, n, 3)
+            w = np.mod(u[:, None, :] - self.phase[limb][:, :, None], 1.0)
+            tgt, pitch, _ = self._limb_targets(w, limb)
+            ch = self._limb_chain(limb, body, w, tgt, pitch)
+            top, end = (ch["hip"], ch["ankle_goal"]) if limb == "hind" else (ch["shoulder"], ch["wrist_goal"])
+            top, end = top[active], end[active]  # (A, S, n, 3)
             reach = self.reach_limit[active, li, None, None]
             dxy = np.linalg.norm((end - top)[..., :2], axis=-1)
             room = np.sqrt(np.maximum(reach**2 - dxy**2, 0.0))

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, fields, replace
+from operator import attrgetter
 from typing import Sequence
 
 import numpy as np
@@ -204,11 +205,12 @@ _POLE = np.array([[JOINT[f"{a}_{s}"] for a in trio] for trio in (("hip", "knee",
 
 def stack_params(params: Sequence[WalkParams]) -> dict[str, np.ndarray]:
     """Walk parameters as ``(B,)`` arrays (None widths become NaN: from the rig)."""
-    out: dict[str, np.ndarray] = {}
-    for f in fields(WalkParams):
-        if f.metadata["kind"] == NAME:
-            continue
-        out[f.name] = np.array([np.nan if getattr(p, f.name) is None else getattr(p, f.name) for p in params], float)
+    names = [f.name for f in fields(WalkParams) if f.metadata["kind"] != NAME]
+    rows = list(map(attrgetter(*names), params))  # one C-level call per animal
+    # None (widths from the rig) becomes NaN through an object array.
+    table = np.array(rows, dtype=object if any(None in r for r in rows) else float).reshape(len(rows), len(names))
+    table = np.where(np.equal(table, None), np.nan, table).astype(float) if table.dtype == object else table
+    out: dict[str, np.ndarray] = {n: np.ascontiguousarray(table[:, i]) for i, n in enumerate(names)}
     out["cadence"] = np.sqrt(out["walk_ratio"] * out["speed"])
     out["stride"] = out["speed"] / out["cadence"]
     return out
@@ -412,10 +414,11 @@ class WalkGenerator:
         self._k = k
         self.kernel = "numba" if k is not None else "numpy"
         self.skeletons = list(skeletons)
-        self.params = list(params)
+        self._params_given = list(params)
+        self._params_used = None
         self.travel = travel
         self.rig = Rig.build(self.skeletons)
-        self.p = stack_params(self.params)
+        self.p = stack_params(self._params_given)
         self.B = len(self.skeletons)
         p, rig = self.p, self.rig
         self.phase = {"hind": np.stack([p["phase_hind_l"], p["phase_hind_r"]], 1),
@@ -499,13 +502,22 @@ class WalkGenerator:
             # deficits stay what they were.
             active = np.nonzero(changed)[0]
             self._keys(active)
-        if np.any(total > 0) or np.any(self.head_raised > 0):
-            self.params = [
-                replace(prm, pelvis_up=float(self.p["pelvis_up"][b]), pelvis_down=float(self.p["pelvis_down"][b]),
-                        neck_up=float(self.p["neck_up"][b]), neck_down=float(self.p["neck_down"][b]),
-                        head_up=float(self.p["head_up"][b]), head_down=float(self.p["head_down"][b]))
-                for b, prm in enumerate(self.params)]
+        self._adjusted = np.nonzero(np.any(total > 0, -1) | (self.head_raised > 0))[0]
+        self._params_used = None
         return total
+
+    @property
+    def params(self) -> list[WalkParams]:
+        """The walk parameters actually used, one per animal: the given ones, with pelvis, neck
+        and head offsets updated where :meth:`_lower_girdles` changed the carriage (built on
+        first access)."""
+        if self._params_used is None:
+            out = list(self._params_given)
+            for b in self._adjusted:
+                out[b] = replace(out[b], **{k: float(self.p[k][b]) for k in (
+                    "pelvis_up", "pelvis_down", "neck_up", "neck_down", "head_up", "head_down")})
+            self._params_used = out
+        return self._params_used
 
     # ------------------------------------------------------------------ body signals
     def _body(self, u: np.ndarray) -> dict:

@@ -136,7 +136,7 @@ def test_random_animals_are_not_lowered_far_past_their_first_deficit():
     g0.p = G.stack_params(ps)
     g0._pack_static()
     g0._keys()
-    dh, df, _ = g0._reach_deficit(np.arange(len(sks)))
+    dh, df, _, _ = g0._reach_deficit(np.arange(len(sks)))
     bound = 3.0 * np.stack([dh, df], -1) + 2e-3 * np.array([[s.hip_height for s in sks]]).T
     assert np.all(gen.lowered <= bound + 1e-9), np.max(gen.lowered - bound)
     assert math.isfinite(float(gen.lowered.sum()))

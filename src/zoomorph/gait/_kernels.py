@@ -70,6 +70,8 @@ LOCAL_IDENTITY = np.array([n == "root" or (n in _SHARE and (JOINT_PARENTS[JOINT[
                                                             or SAME_WORLD[JOINT_PARENTS[JOINT[n]]] == JOINT[_SHARE[n]]))
                            for n in JOINTS])
 
+assert all(p < j for j, p in enumerate(JOINT_PARENTS)), "joints must come after their parents"
+
 _jit = njit(cache=True, fastmath=False, error_model="numpy")
 
 
@@ -106,8 +108,8 @@ def _norm(a):
 
 @_jit
 def _unit(a):
-    n = max(_norm(a), EPS)
-    return (a[0] / n, a[1] / n, a[2] / n)
+    r = 1.0 / max(_norm(a), EPS)
+    return (a[0] * r, a[1] * r, a[2] * r)
 
 
 @_jit
@@ -530,8 +532,8 @@ def _align(fr, a, b_, lat):
 
 
 @_jit
-def _quat(R, out):
-    """motion.quat_from_matrix (Shepperd, x y z w, w >= 0) into out[0:4]."""
+def _quat(R):
+    """motion.quat_from_matrix (Shepperd, x y z w, w >= 0) of a rotation matrix."""
     m00, m11, m22 = R[0], R[4], R[8]
     tr = m00 + m11 + m22
     k = 0
@@ -546,20 +548,47 @@ def _quat(R, out):
     a01, a02, a12 = R[1] + R[3], R[2] + R[6], R[5] + R[7]
     if k == 0:
         w = math.sqrt(max(1 + tr, 0.0)) / 2
-        x, y, z = s21 / (4 * w), s02 / (4 * w), s10 / (4 * w)
+        r = 0.25 / w
+        x, y, z = s21 * r, s02 * r, s10 * r
     elif k == 1:
         x = math.sqrt(max(1 + m00 - m11 - m22, 0.0)) / 2
-        y, z, w = a01 / (4 * x), a02 / (4 * x), s21 / (4 * x)
+        r = 0.25 / x
+        y, z, w = a01 * r, a02 * r, s21 * r
     elif k == 2:
         y = math.sqrt(max(1 - m00 + m11 - m22, 0.0)) / 2
-        x, z, w = a01 / (4 * y), a12 / (4 * y), s02 / (4 * y)
+        r = 0.25 / y
+        x, z, w = a01 * r, a12 * r, s02 * r
     else:
         z = math.sqrt(max(1 - m00 - m11 + m22, 0.0)) / 2
-        x, y, w = a02 / (4 * z), a12 / (4 * z), s10 / (4 * z)
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if w / n < 0:
+        r = 0.25 / z
+        x, y, w = a02 * r, a12 * r, s10 * r
+    n = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+    if w < 0:
         n = -n
-    out[0], out[1], out[2], out[3] = x / n, y / n, z / n, w / n
+    return (x * n, y * n, z * n, w * n)
+
+
+@_jit
+def _qlocal(p, q):
+    """conj(p) * q (the rotation q in the frame of p), w >= 0."""
+    px, py, pz, pw = -p[0], -p[1], -p[2], p[3]
+    x = pw * q[0] + px * q[3] + py * q[2] - pz * q[1]
+    y = pw * q[1] - px * q[2] + py * q[3] + pz * q[0]
+    z = pw * q[2] + px * q[1] - py * q[0] + pz * q[3]
+    w = pw * q[3] - px * q[0] - py * q[1] - pz * q[2]
+    if w < 0:
+        return (-x, -y, -z, -w)
+    return (x, y, z, w)
+
+
+@_jit
+def _put4(a, b, f, j, q):
+    a[b, f, j, 0], a[b, f, j, 1], a[b, f, j, 2], a[b, f, j, 3] = q[0], q[1], q[2], q[3]
+
+
+@_jit
+def _put3(a, b, f, j, v):
+    a[b, f, j, 0], a[b, f, j, 1], a[b, f, j, 2] = v[0], v[1], v[2]
 
 
 @_jit
@@ -660,65 +689,72 @@ def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, s
             for foot in range(4):
                 targets[b, f, foot, 1] += dy
             for j in range(J):
-                Rj = (Rw[j, 0], Rw[j, 1], Rw[j, 2], Rw[j, 3], Rw[j, 4], Rw[j, 5], Rw[j, 6], Rw[j, 7], Rw[j, 8])
                 src = SAME_WORLD[j]
                 if src >= 0:
-                    for c in range(4):
-                        q_world[b, f, j, c] = q_world[b, f, src, c]
+                    qw = (q_world[b, f, src, 0], q_world[b, f, src, 1], q_world[b, f, src, 2], q_world[b, f, src, 3])
                 else:
-                    _quat(Rj, q_world[b, f, j])
+                    qw = _quat((Rw[j, 0], Rw[j, 1], Rw[j, 2], Rw[j, 3], Rw[j, 4], Rw[j, 5], Rw[j, 6], Rw[j, 7],
+                                Rw[j, 8]))
+                _put4(q_world, b, f, j, qw)
                 p_ = PARENTS[j]
                 if p_ < 0:
-                    _quat(Rj, q_local[b, f, j])
-                    _put(t_local[b, f, j], _v(P, j))
-                elif LOCAL_IDENTITY[j]:
-                    q_local[b, f, j, 0], q_local[b, f, j, 1], q_local[b, f, j, 2], q_local[b, f, j, 3] = 0.0, 0.0, 0.0, 1.0
-                    Rp = (Rw[p_, 0], Rw[p_, 1], Rw[p_, 2], Rw[p_, 3], Rw[p_, 4], Rw[p_, 5], Rw[p_, 6], Rw[p_, 7], Rw[p_, 8])
-                    _put(t_local[b, f, j], _mtv(Rp, _sub(_v(P, j), _v(P, p_))))
+                    _put4(q_local, b, f, j, qw)
+                    _put3(t_local, b, f, j, _v(P, j))
+                    continue
+                if LOCAL_IDENTITY[j]:
+                    _put4(q_local, b, f, j, (0.0, 0.0, 0.0, 1.0))
                 else:
-                    Rp = (Rw[p_, 0], Rw[p_, 1], Rw[p_, 2], Rw[p_, 3], Rw[p_, 4], Rw[p_, 5], Rw[p_, 6], Rw[p_, 7], Rw[p_, 8])
-                    # Rp^T Rj
-                    Rl = (Rp[0] * Rj[0] + Rp[3] * Rj[3] + Rp[6] * Rj[6], Rp[0] * Rj[1] + Rp[3] * Rj[4] + Rp[6] * Rj[7],
-                          Rp[0] * Rj[2] + Rp[3] * Rj[5] + Rp[6] * Rj[8],
-                          Rp[1] * Rj[0] + Rp[4] * Rj[3] + Rp[7] * Rj[6], Rp[1] * Rj[1] + Rp[4] * Rj[4] + Rp[7] * Rj[7],
-                          Rp[1] * Rj[2] + Rp[4] * Rj[5] + Rp[7] * Rj[8],
-                          Rp[2] * Rj[0] + Rp[5] * Rj[3] + Rp[8] * Rj[6], Rp[2] * Rj[1] + Rp[5] * Rj[4] + Rp[8] * Rj[7],
-                          Rp[2] * Rj[2] + Rp[5] * Rj[5] + Rp[8] * Rj[8])
-                    _quat(Rl, q_local[b, f, j])
-                    _put(t_local[b, f, j], _mtv(Rp, _sub(_v(P, j), _v(P, p_))))
+                    qp = (q_world[b, f, p_, 0], q_world[b, f, p_, 1], q_world[b, f, p_, 2], q_world[b, f, p_, 3])
+                    _put4(q_local, b, f, j, _qlocal(qp, qw))
+                Rp = (Rw[p_, 0], Rw[p_, 1], Rw[p_, 2], Rw[p_, 3], Rw[p_, 4], Rw[p_, 5], Rw[p_, 6], Rw[p_, 7], Rw[p_, 8])
+                _put3(t_local, b, f, j, _mtv(Rp, _sub(_v(P, j), _v(P, p_))))
 
 
 def _probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, need, low):
     """The reach/skull probe of generator._reach_deficit at phases k / n for animals ``sel``:
-    row i (animal sel[i]) of need (A, 2) gets how far the pelvis (0) and the neck (1) must come
+    row i (animal sel[i]) of need (A, 4) gets how far the pelvis (0) and the neck (1) must come
     down so that every hip -> ankle goal (shoulder -> wrist goal) is within the reach limit
-    (max over sides and phases, may be negative), low (A,) the lowest of head, brain and snout."""
+    (maxima over sides and phases, may be negative), and (2, 3) 1.0 where a hind (fore) foot is
+    out of reach at some phase even after the per-frame repair; low (A,) the lowest point of
+    the skull."""
     for i in prange(sel.shape[0]):
         b = sel[i]
-        nh, nf, lo = -np.inf, -np.inf, np.inf
-        rb = rest[b]
+        nh, nf, hh, hf, lo = -np.inf, -np.inf, 0.0, 0.0, np.inf
         for k in range(n):
-            u = k / n
-            sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
-            head = _add(neck, _mv(R_neck, _off(rb, J_NECK, J_HEAD)))
-            lo = min(lo, head[2])
-            lo = min(lo, _add(head, _mv(R_head, _off(rb, J_HEAD, J_BRAIN)))[2])
-            lo = min(lo, _add(head, _mv(R_head, _off(rb, J_HEAD, J_SNOUT)))[2])
-            for limb in range(2):
-                for side in range(2):
-                    _, tgt, _, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
-                    if limb == 0:
-                        top, _, _, _, _, _, _, goal = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole,
-                                                               offs, True)
-                        nh = max(nh, _need(top, goal, sc[b, LIM_H]))
-                    else:
-                        so = so_l if side == 0 else so_r
-                        _, top, _, _, _, _, _, _, _, goal = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L,
-                                                                     lat, pole, offs, True)
-                        nf = max(nf, _need(top, goal, sc[b, LIM_F]))
-        need[i, 0] = nh
-        need[i, 1] = nf
+            r = _probe_at(b, k / n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk)
+            nh, nf = max(nh, r[0], r[1]), max(nf, r[2], r[3])
+            lo = min(lo, r[4])
+            hh, hf = max(hh, r[5], r[6]), max(hf, r[7], r[8])
+        need[i, 0], need[i, 1], need[i, 2], need[i, 3] = nh, nf, hh, hf
         low[i] = lo
+
+
+@_jit
+def _probe_at(b, u, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
+    """At phase u: the girdle drop each foot needs (FEET order), the skull's low point, and for
+    each foot 1.0 where it is out of reach even after the per-frame repair (else 0.0)."""
+    sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+    rb = rest[b]
+    head = _add(neck, _mv(R_neck, _off(rb, J_NECK, J_HEAD)))
+    lo = min(head[2], _add(head, _mv(R_head, _off(rb, J_HEAD, J_BRAIN)))[2])
+    lo = min(lo, _add(head, _mv(R_head, _off(rb, J_HEAD, J_SNOUT)))[2])
+    n0, x0 = _probe_foot(b, 0, 0, u, sac, R_pe, spine, R_tr, so_l, sc, L, lat, pole, offs, fx, fc, fk)
+    n1, x1 = _probe_foot(b, 0, 1, u, sac, R_pe, spine, R_tr, so_r, sc, L, lat, pole, offs, fx, fc, fk)
+    n2, x2 = _probe_foot(b, 1, 0, u, sac, R_pe, spine, R_tr, so_l, sc, L, lat, pole, offs, fx, fc, fk)
+    n3, x3 = _probe_foot(b, 1, 1, u, sac, R_pe, spine, R_tr, so_r, sc, L, lat, pole, offs, fx, fc, fk)
+    return n0, n1, n2, n3, lo, x0, x1, x2, x3
+
+
+@_jit
+def _probe_foot(b, limb, side, u, sac, R_pe, spine, R_tr, so, sc, L, lat, pole, offs, fx, fc, fk):
+    """One foot of the probe: the girdle drop it needs, 1.0 where out of reach (else 0.0)."""
+    _, tgt, _, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
+    if limb == 0:
+        top, _, _, _, _, _, ok, goal = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, True)
+        return _need(top, goal, sc[b, LIM_H]), 0.0 if ok else 1.0
+    _, top, _, _, _, _, _, _, ok, goal = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs,
+                                                  True)
+    return _need(top, goal, sc[b, LIM_F]), 0.0 if ok else 1.0
 
 
 @_jit

@@ -381,6 +381,9 @@ class WalkResult:
     keys: dict  # key phases and values, for plots and checks
 
 
+#: Lowest toe angle (tip -> MTP above horizontal) at an unguligrade contact.
+MIN_TOE_PITCH = math.radians(2.0)
+
 #: Plantigrade heel strike: the foot lands pitched toe-up about its heel and rolls flat by
 #: FLAT_AT x duty; it starts pitching up PRE_LAND of the cycle before landing.
 FLAT_AT = 0.12
@@ -466,14 +469,22 @@ class WalkGenerator:
         clear = 0.02 * self.rig.hip_height
         active = np.arange(self.B)  # animals whose keys changed since the last probe
         prev = np.full((self.B, 2), np.inf)  # deficits of the previous round
+        strikes = np.zeros((self.B, 2), np.int64)  # rounds in a row a deficit did not shrink
         for it in range(iterations):
-            dh, df, low = self._reach_deficit(active)
+            dh, df, low, past = self._reach_deficit(active)
             dhead = np.maximum(clear - low, 0.0)
             # No progress (the deficit did not shrink by a fifth): what is left is the per-frame
             # reach repair's own stretch (the keys re-extend the leg however low the girdle goes),
             # which lowering cannot remove; stop lowering that girdle.
+            # A deficit that grew markedly (to more than 1.5x) is a new situation rather than no
+            # progress, e.g. the other girdle came down and pitched the trunk, and a different
+            # beta candidate was keyed: it gets one more round before it counts.
             raw = np.stack([dh, df], -1)
-            stuck = raw >= 0.8 * prev
+            worse = raw >= 0.8 * prev
+            strikes = np.where(worse, strikes + 1, 0)
+            # Never stuck while a probed phase is out of reach even after the per-frame repair:
+            # those frames would be unreachable.
+            stuck = worse & ((raw <= 1.5 * prev) | (strikes >= 2)) & ~past
             prev = np.where(raw > 0, raw, prev)
             dh = np.where(stuck[:, 0], 0.0, dh)
             df = np.where(stuck[:, 1], 0.0, df)
@@ -650,7 +661,9 @@ class WalkGenerator:
         for limb in ("hind", "fore"):
             a0 = rig.alpha_hind if limb == "hind" else rig.alpha_fore
             b0 = rig.beta_hind if limb == "hind" else rig.beta_fore
-            a_c = a0 - contact_pitch
+            # A long stance on short legs would pitch the hoof past horizontal and push the
+            # fetlock into the ground: the toe keeps at least MIN_TOE_PITCH (or its rest angle).
+            a_c = np.maximum(a0 - contact_pitch, np.minimum(a0, MIN_TOE_PITCH))
             a_r = a0 - p["r1"] * p["alpha_lifted"]
             b_r = b0 - p["r2"] * p["r1"] * p["alpha_lifted"]
             a_l = a0 - p["alpha_lifted"]
@@ -821,24 +834,27 @@ class WalkGenerator:
 
     def _reach_deficit(self, active: np.ndarray, n: int = 96):
         """How far (m) pelvis and neck must come down so that every foot is reachable over the
-        cycle, probing n phases: (B,) hind, (B,) fore (zero for a walk that reaches), and (B,)
-        the lowest point of the skull over the cycle. Only the animals ``active`` are probed
-        (the others get zeros and +inf)."""
+        cycle, probing n phases, and how low the skull gets: (B,) hind, (B,) fore (zero for a
+        walk that reaches), (B,) the lowest point of head, brain and snout, and (B, 2) True
+        where a hind / fore foot is out of reach at a probed phase even after the per-frame
+        repair. Only the animals ``active`` are probed (the others get zeros and +inf)."""
         B = self.B
         rest = self.rig.rest
         active = np.asarray(active, np.int64)
+        past = np.zeros((B, 2), bool)
+        low = np.full(B, np.inf)
+        out = [np.zeros(B), np.zeros(B)]
         if self._k is not None:
             a, k, A = self.pk, self._k, len(active)
-            need, lowest = np.empty((A, 2)), np.empty(A)
+            need, lowest = np.empty((A, 4)), np.empty(A)
             (k.probe_parallel if A * n >= k.PARALLEL_WORK else k.probe)(
                 active, n, a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"],
                 a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"], need, lowest)
-            out = [np.zeros(B), np.zeros(B)]
             for li in range(2):
                 out[li][active] = np.maximum(need[:, li], 0.0)
-            low = np.full(B, np.inf)
+            past[active] = need[:, 2:] > 0
             low[active] = lowest
-            return out[0], out[1], low
+            return out[0], out[1], low, past
         u = np.broadcast_to(np.arange(n) / n, (B, n))
         body = self._body(u)
         head = body["neck"] + _mv(body["R_neck"], (rest[:, JOINT["head"]] - rest[:, JOINT["neck"]])[:, None])
@@ -846,8 +862,6 @@ class WalkGenerator:
         for nm in ("brain", "snout"):
             pt = head + _mv(body["R_head"], (rest[:, JOINT[nm]] - rest[:, JOINT["head"]])[:, None])
             lowest = np.minimum(lowest, pt[..., 2])
-        lowest = lowest[active]
-        out = []
         for li, limb in enumerate(("hind", "fore")):
             w = np.mod(u[:, None, :] - self.phase[limb][:, :, None], 1.0)
             tgt, pitch, _ = self._limb_targets(w, limb)
@@ -858,12 +872,10 @@ class WalkGenerator:
             dxy = np.linalg.norm((end - top)[..., :2], axis=-1)
             room = np.sqrt(np.maximum(reach**2 - dxy**2, 0.0))
             need = (top[..., 2] - end[..., 2]) - room  # drop of the girdle that brings the foot in reach
-            full = np.zeros(B)
-            full[active] = np.maximum(need.max(axis=(1, 2)), 0.0)
-            out.append(full)
-        low = np.full(B, np.inf)
-        low[active] = lowest.min(-1)
-        return out[0], out[1], low
+            out[li][active] = np.maximum(need.max(axis=(1, 2)), 0.0)
+            past[active, li] = ~np.all(ch["reachable"][active], axis=(1, 2))
+        low[active] = lowest[active].min(-1)
+        return out[0], out[1], low, past
 
     def _reach_limit(self) -> np.ndarray:
         """(B, 2) how far (m) hip -> ankle (hind) and shoulder -> wrist (fore) may stretch at the

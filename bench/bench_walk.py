@@ -7,6 +7,7 @@
 2. a batch of random plausible animals in one generator (animal-cycles per second), split into
    building the keys and evaluating the poses; the first batch of a process also pays for the
    first touch of its output memory (large on a VM), so the figure is the median of repeats;
+   the walk parameters (walk_params per animal) are computed before and timed apart;
 3. pose evaluations per second of a built generator (frames per second of output);
 4. our analytic leg IK against ikpy (numerical) on the same 2-bone targets: speed ratio and
    position error.
@@ -52,7 +53,9 @@ def bench_one(repeat):
 def bench_batch(n, repeat=3):
     space = zm.morphology_space()
     sks = [space.sample(i) for i in range(n)]
+    t0 = time.perf_counter()
     ps = [walk_params(s)[0] for s in sks]
+    t_params = time.perf_counter() - t0
     builds, evals, totals = [], [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -71,6 +74,8 @@ def bench_batch(n, repeat=3):
           f"{n / dt:,.0f} animal-cycles/s (target >= 10,000); build {statistics.median(builds) * 1e3:.0f} ms "
           f"({lowered} animals carried lower), evaluate {statistics.median(evals) * 1e3:.0f} ms; "
           f"first run {totals[0]:.3f} s")
+    print(f"    before that, walk_params (reference choice, transfer, speed) for the {n} animals: "
+          f"{t_params * 1e3:.0f} ms ({n / t_params:,.0f} animals/s, one Python call each)")
 
 
 

@@ -100,10 +100,14 @@ class PeriodicPchip:
         nb = self.x.ndim - 1
         self.nb = nb
         self.V = self.y.shape[nb + 1 :]
-        xn = np.concatenate([self.x, self.x[..., :1] + 1.0], axis=-1)
-        self.h = np.diff(xn, axis=-1)
+        self._h = None
         if kernels is not None:
             K, nV = self.x.shape[-1], len(self.V)
+            if nV == 0:  # rows of (knots, values) as they are
+                c = kernels.pchip_coefficients(np.ascontiguousarray(self.x).reshape(-1, K),
+                                               np.ascontiguousarray(self.y).reshape(-1, K))
+                self.coef = c.reshape(self.y.shape + (4,))
+                return
             # Rows of (knots, values): values moved to the front of the knot axis, knots repeated.
             yv = np.moveaxis(self.y, nb, -1)  # (..., *V, K)
             xv = np.broadcast_to(self.x.reshape(self.x.shape[:-1] + (1,) * nV + (K,)), yv.shape)
@@ -118,6 +122,13 @@ class PeriodicPchip:
         y0, y1 = self.y, np.roll(self.y, -1, axis=nb)
         m0, m1 = m * hk, np.roll(m, -1, axis=nb) * hk
         self.coef = np.stack([y0, m0, 3 * (y1 - y0) - 2 * m0 - m1, 2 * (y0 - y1) + m0 + m1], -1)  # (..., K, *V, 4)
+
+    @property
+    def h(self) -> np.ndarray:
+        """``(..., K)`` interval lengths (the last one wraps to the first knot + 1)."""
+        if self._h is None:
+            self._h = np.diff(np.concatenate([self.x, self.x[..., :1] + 1.0], axis=-1), axis=-1)
+        return self._h
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
         u = np.mod(np.asarray(u, dtype=float), 1.0)

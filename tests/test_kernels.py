@@ -140,3 +140,14 @@ def test_random_animals_are_not_lowered_far_past_their_first_deficit():
     bound = 3.0 * np.stack([dh, df], -1) + 2e-3 * np.array([[s.hip_height for s in sks]]).T
     assert np.all(gen.lowered <= bound + 1e-9), np.max(gen.lowered - bound)
     assert math.isfinite(float(gen.lowered.sum()))
+
+
+def test_parallel_kernels_are_parallel_builds_of_their_own():
+    """numba's disk cache keys a function by name and line, not by its flags: the parallel
+    kernels must carry names of their own, or each process loads whichever build was cached
+    first (the batch ran on one thread)."""
+    for name in ("evaluate", "probe", "search_beta"):
+        serial, par = getattr(kernels, name), getattr(kernels, name + "_parallel")
+        assert par.targetoptions.get("parallel") and not serial.targetoptions.get("parallel")
+        assert par.py_func.__qualname__ != serial.py_func.__qualname__
+        assert par.py_func.__code__.co_code == serial.py_func.__code__.co_code  # same kernel

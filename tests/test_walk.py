@@ -217,6 +217,26 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
     assert np.isfinite(m.positions).all()
 
 
+# Corners hypothesis found (duty 0.75, toe barely lifted): the lowering loop stopped while a
+# foot was still out of reach (the deficit had grown because the neck came down, or the 96
+# probe phases caught a narrow reach spike after lift-off), and a long stance on short legs
+# pitched the hoof past horizontal, the fetlock 4 mm in the ground.
+@pytest.mark.parametrize("seed, temp, speed_factor, duty, lift, r1, roll", [
+    (10000, 0.75, 0.9375, 0.75, -10.0, 0.5, 0.0),
+    (10000, 0.75, 0.96875, 0.75, -22.0, 0.25, 0.0),
+    (5412, 1.077, 1.068, 0.733, -10.0, 0.364, 5.5),
+    (239, 1.125, 1.0, 0.75, -10.0, 0.5, 0.0),
+])
+def test_found_corners_walk_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
+    sk = _space().sample(seed, temperature=temp)
+    base = walk_params(sk)[0]
+    for fps in (40, 60, 120):
+        m = zm.walk(sk, speed=base.speed * speed_factor, duty_factor=duty, alpha_lifted=math.radians(lift), r1=r1,
+                    pelvis_roll=math.radians(roll), fps=fps)
+        q = quality(m)
+        assert q.ok, (fps, q.problems)
+
+
 def test_quality_detects_broken_motion(motions):
     """The bounds can fail: a motion whose stance foot slides is caught."""
     m = motions["horse"]

@@ -230,6 +230,30 @@ def test_units_m_is_accepted(tmp_path):
     assert load_animal_file(p).name == "horse"
 
 
+@pytest.mark.parametrize("name, length, mass, words", [("cat", 100.0, 1.0, "centimetres"),
+                                                      ("rat", 100.0, 1.0, "centimetres"),
+                                                      ("cat", 1.0, 1000.0, "grams")])
+def test_size_that_does_not_fit_the_mass(tmp_path, name, length, mass, words):
+    """A rat in centimetres is a 5 m animal, well under the 30 m coordinate bound: its size
+    against its mass gives the slip away (and a mass in grams the other way round). All
+    problems still come in one report."""
+    d = copy.deepcopy(skeleton_to_dict(zm.animal(name)))
+    d["locations"] = {n: [length * c for c in v] for n, v in d["locations"].items()}
+    d["sizes"] = {n: length * v for n, v in d["sizes"].items()}
+    d["mass_kg"] = d["mass_kg"] * mass
+    p = problem(load_bad(tmp_path, d), "mass_kg", "does not fit a hip height", words)
+    assert p.value == d["mass_kg"]
+
+
+def test_every_library_animal_and_random_ones_fit_their_mass():
+    from zoomorph.skeleton.validate import HIP_PER_CUBE_ROOT_MASS
+
+    lo, hi = HIP_PER_CUBE_ROOT_MASS
+    space = zm.morphology_space()
+    for sk in [zm.animal(n) for n in zm.animal_names()] + [space.sample(i, temperature=1.5) for i in range(200)]:
+        assert lo * 2 < sk.hip_height / sk.mass_kg ** (1 / 3) < hi / 3, sk.name
+
+
 def test_coordinates_in_millimetres(tmp_path):
     d = good()
     d["locations"] = {n: [1000.0 * c for c in v] for n, v in d["locations"].items()}

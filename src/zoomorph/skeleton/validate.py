@@ -32,6 +32,11 @@ MIN_BONE = 1e-3
 #: No quadruped skeleton location is this far from the origin: larger values are a unit slip.
 MAX_COORD = 30.0
 
+#: Hip height / mass^(1/3) (m / kg^(1/3)) of real quadrupeds: 0.07 (rat, hippo) to 0.2
+#: (giraffe) in the library. A file far outside this band has a unit slip (centimetres or
+#: millimetres read as metres, grams as kilograms); checked when a file is read.
+HIP_PER_CUBE_ROOT_MASS = (0.02, 0.8)
+
 _TOP_KEYS = {
     "name", "common_name", "species", "foot_posture", "mass_kg", "description",
     "locations", "sizes", "sources", "notes", "units",
@@ -219,7 +224,7 @@ def skeleton_from_dict(data: dict[str, Any], source: str | None = None, *, check
                 mass_kg=float(mass) if _is_number(mass) else 1.0,
             )
             seen = {p.field for p in P}
-            P += [p for p in problems_skeleton(provisional)
+            P += [p for p in problems_skeleton(provisional) + _unit_slip(provisional)
                   if p.field not in seen and p.field.split(".")[0] not in seen]
         raise ValidationError(P, source)
     sk = Skeleton(
@@ -228,5 +233,24 @@ def skeleton_from_dict(data: dict[str, Any], source: str | None = None, *, check
         description=data.get("description", ""), sources=tuple(sources), notes=dict(notes),
     )
     if check:
-        check_skeleton(sk, source)
+        P = problems_skeleton(sk) + _unit_slip(sk)
+        if P:
+            raise ValidationError(P, source)
     return sk
+
+
+def _unit_slip(sk: Skeleton) -> list[Problem]:
+    """A file whose size does not fit its mass (see HIP_PER_CUBE_ROOT_MASS)."""
+    if not (math.isfinite(sk.hip_height) and sk.hip_height > 0 and math.isfinite(sk.mass_kg) and sk.mass_kg > 0):
+        return []
+    ratio = sk.hip_height / sk.mass_kg ** (1.0 / 3.0)
+    lo, hi = HIP_PER_CUBE_ROOT_MASS
+    if lo <= ratio <= hi:
+        return []
+    typical = 0.15 * sk.mass_kg ** (1.0 / 3.0)
+    guess = ("were the locations in centimetres or millimetres?" if ratio > hi
+             else "was the mass in grams, or the locations in a larger unit than metres?")
+    return [Problem("mass_kg", sk.mass_kg,
+                    f"does not fit a hip height of {sk.hip_height:.4g} m (a {sk.mass_kg:g} kg quadruped stands about "
+                    f"{typical:.2g} m at the hip; hip / mass^(1/3) = {ratio:.3g}, real animals {lo:g}-{hi:g}): "
+                    f"{guess}")]

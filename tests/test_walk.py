@@ -168,10 +168,52 @@ def test_batch_equals_single():
     names = ["horse", "dog", "brown_bear"]
     sks = [zm.animal(n) for n in names]
     ps = [walk_params(s)[0] for s in sks]
-    res = walk_batch(sks, ps, fps=30)
+    res = walk_batch(sks, ps, fps=30).result
     for b, (sk, p) in enumerate(zip(sks, ps)):
         single = zm.gait.WalkGenerator([sk], [p]).evaluate(res.times[b])
         np.testing.assert_allclose(res.positions[b], single.positions[0], atol=1e-9)
+
+
+def test_batch_of_default_walks_gives_each_animal_its_own_motion():
+    names = ["horse", "cat", "brown_bear", "african_elephant"]
+    batch = walk_batch([zm.animal(n) for n in names], fps=60)
+    assert len(batch) == 4 and batch.result.positions.shape[:2] == (4, batch.result.times.shape[1])
+    assert batch.lowered.shape == (4, 2) and batch.lowered[2, 0] > 0  # the bear is carried lower
+    for b, n in enumerate(names):
+        one = zm.walk(zm.animal(n), fps=60)
+        m = batch.motion(b)
+        assert (m.reference, m.lam, m.tau, m.notes) == (one.reference, one.lam, one.tau, one.notes)
+        assert m.params == one.params
+        # the same walk: the batch motion evaluated at the single motion's frames
+        np.testing.assert_allclose(m.at(one.times).positions, one.positions, atol=1e-9)
+        assert quality(m).ok
+    assert [m.skeleton.name for m in batch.motions()] == names
+    fast = walk_batch([zm.animal("dog")], froude=0.3)
+    assert fast.params[0].froude == pytest.approx(0.3)
+
+
+def test_batch_input_errors_are_named():
+    horse = zm.animal("horse")
+    with pytest.raises(ZoomorphError, match="at least one skeleton"):
+        walk_batch([])
+    with pytest.raises(ZoomorphError, match="2 skeletons but 1"):
+        walk_batch([horse, horse], [walk_params(horse)[0]])
+    with pytest.raises(ZoomorphError, match="not both"):
+        walk_batch([horse], [walk_params(horse)[0]], froude=0.2)
+    with pytest.raises(ZoomorphError, match="fps"):
+        walk_batch([horse], fps=0)
+    with pytest.raises(ZoomorphError, match="out of range"):
+        walk_batch([horse]).motion(3)
+
+
+@pytest.mark.parametrize("name", ["brown_bear", "african_elephant"])
+def test_rebuilding_from_a_motions_params_does_not_lower_again(name):
+    """A Motion's params are already fitted (pelvis carried lower): switching travel off and on,
+    or evaluating in place, must give the same walk, not one lowered twice."""
+    m = zm.walk(zm.animal(name))
+    assert m.generator.lowered.max() > 0
+    np.testing.assert_allclose(m.with_travel(False).with_travel(True).positions, m.positions, atol=1e-12)
+    np.testing.assert_allclose(m.at(m.times, travel=False).positions[..., 2], m.positions[..., 2], atol=1e-12)
 
 
 def test_bad_input_is_named():

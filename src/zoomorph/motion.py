@@ -144,7 +144,7 @@ class Motion:
         if travel is not None and travel != gen.travel:
             from zoomorph.gait.generator import WalkGenerator
 
-            gen = WalkGenerator([self.skeleton], [self.params], travel=travel)
+            gen = WalkGenerator([self.skeleton], [self.params], travel=travel, fit=False)
         return pose_from_result(gen.evaluate(np.atleast_1d(np.asarray(times, float))), 0)
 
     def resampled(self, fps: float) -> "Motion":
@@ -161,7 +161,7 @@ class Motion:
             return self
         from zoomorph.gait.generator import WalkGenerator
 
-        gen = WalkGenerator([self.skeleton], [self.params], travel=travel)
+        gen = WalkGenerator([self.skeleton], [self.params], travel=travel, fit=False)  # params already fitted
         return Motion(self.skeleton, self.params, self.reference, self.lam, self.tau, self.fps, travel,
                       pose_from_result(gen.evaluate(self.times), 0), gen, self.notes)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -66,29 +67,135 @@ def walk(sk: Skeleton, *, speed: float | None = None, froude: float | None = Non
                                    library=library, **overrides)
     gen = WalkGenerator([sk], [p], travel=travel)
     p = gen.params[0]  # pelvis / neck carried lower if a leg could not reach (generator notes)
+    t, eff = frame_times(p.period, fps)
+    pose = pose_from_result(gen.evaluate(t), 0)
+    return Motion(sk, p, ref, lam, tau, eff, travel, pose, gen, _notes(gen, 0))
+
+
+def _notes(gen: WalkGenerator, b: int) -> tuple[str, ...]:
+    """What the generator changed for animal b, in words."""
     notes = []
-    drop = gen.lowered[0]
+    drop = gen.lowered[b]
     if drop[0] > 0:
         notes.append(f"pelvis carried {drop[0] * 1000:.1f} mm lower than the reference walk so the hind feet reach")
     if drop[1] > 0:
         notes.append(f"neck carried {drop[1] * 1000:.1f} mm lower than the reference walk so the fore feet reach")
-    raised = gen.head_raised
-    if raised[0] > 0:
-        notes.append(f"head carried {raised[0] * 1000:.1f} mm higher than the reference walk to keep the skull "
-                     "off the ground")
-    t, eff = frame_times(p.period, fps)
-    pose = pose_from_result(gen.evaluate(t), 0)
-    return Motion(sk, p, ref, lam, tau, eff, travel, pose, gen, tuple(notes))
+    if gen.head_raised[b] > 0:
+        notes.append(f"head carried {gen.head_raised[b] * 1000:.1f} mm higher than the reference walk to keep the "
+                     "skull off the ground")
+    return tuple(notes)
 
 
-def walk_batch(skeletons, params, fps: float = 60.0, travel: bool = True):
-    """Generator results for many animals at once (``(B, F, J, 3)`` positions etc.).
+@dataclass(frozen=True, eq=False)
+class Batch:
+    """The walks of many animals computed together (:func:`walk_batch`).
 
-    All animals are sampled at the same number of frames per cycle (their own periods), so
-    the output is rectangular: frame k of animal b is at k / F of its cycle.
+    Attributes:
+        skeletons: the B animals.
+        params: the walk parameters actually used (pelvis / neck / head carriage adjusted
+            where the generator had to; see ``lowered``).
+        references, lams, taus: per animal, the reference walk and the dynamic-similarity
+            factors of the transfer (NaN where parameters were given and their reference is
+            not a stored walk).
+        result: the generator's arrays for all animals: positions ``(B, F, J, 3)``, local and
+            world quaternions ``(B, F, J, 4)``, contacts ``(B, F, 4)``, ... (F frames each,
+            frame k of animal b at k / F of its own cycle).
+        generator: the :class:`WalkGenerator`, to evaluate the batch at any other times.
     """
-    gen = WalkGenerator(list(skeletons), list(params), travel=travel)
+
+    skeletons: tuple[Skeleton, ...]
+    params: tuple[WalkParams, ...]
+    references: tuple[str, ...]
+    lams: np.ndarray
+    taus: np.ndarray
+    result: object
+    generator: WalkGenerator
+    travel: bool
+
+    def __len__(self) -> int:
+        return len(self.skeletons)
+
+    @property
+    def lowered(self) -> np.ndarray:
+        """``(B, 2)`` how far (m) pelvis and neck were carried lower than the transferred walk."""
+        return self.generator.lowered
+
+    def motion(self, b: int) -> Motion:
+        """Animal ``b`` as a :class:`Motion` (its arrays are views into the batch's)."""
+        if not -len(self) <= b < len(self):
+            raise ZoomorphError(f"animal index {b} is out of range for a batch of {len(self)}")
+        b = b % len(self)
+        p = self.params[b]
+        n = self.result.times.shape[1]
+        one = _OneAnimal(self.skeletons[b], p, self.travel)
+        return Motion(self.skeletons[b], p, self.references[b], float(self.lams[b]), float(self.taus[b]),
+                      n / p.period, self.travel, pose_from_result(self.result, b), one, _notes(self.generator, b))
+
+    def motions(self) -> list[Motion]:
+        """Every animal as a :class:`Motion`."""
+        return [self.motion(b) for b in range(len(self))]
+
+
+def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: float | None = None,
+               reference: str | None = None, fps: float = 60.0, travel: bool = True, library=None) -> Batch:
+    """One walk cycle for each of many animals, computed together (vectorised; with numba
+    the kernels run on every core).
+
+    Args:
+        skeletons: the animals.
+        params: one :class:`WalkParams` per animal, used as given; default: each animal's
+            own walk (:func:`walk_params`: nearest reference, transferred, at ``speed`` or
+            ``froude`` if given, from ``reference`` if named).
+        fps: frames per second of the median cycle; every animal gets the same number of
+            frames F over its own period, so the arrays are rectangular ``(B, F, ...)``.
+        travel: root moves forward (True) or the walks stay in place.
+    """
+    sks = list(skeletons)
+    if not sks:
+        raise ZoomorphError("walk_batch needs at least one skeleton")
+    if not (math.isfinite(fps) and fps > 0):
+        raise ZoomorphError(f"fps must be a number > 0, got {fps}")
+    for sk in sks:
+        check_skeleton(sk)
+    if params is None:
+        got = [walk_params(sk, speed=speed, froude=froude, reference=reference, library=library) for sk in sks]
+        ps = [g[0] for g in got]
+        refs = [g[1] for g in got]
+        lams = np.array([g[2] for g in got])
+        taus = np.array([g[3] for g in got])
+    else:
+        if speed is not None or froude is not None or reference is not None:
+            raise ZoomorphError("give either params or speed / froude / reference, not both")
+        ps = [p.check() for p in params]
+        if len(ps) != len(sks):
+            raise ZoomorphError(f"walk_batch got {len(sks)} skeletons but {len(ps)} walk parameter sets")
+        refs = [p.reference for p in ps]
+        lams = np.array([_lam(sk, p) for sk, p in zip(sks, ps)])
+        taus = np.sqrt(lams)
+    gen = WalkGenerator(sks, ps, travel=travel)
     periods = 1.0 / gen.p["cadence"]
     F = max(2, int(round(fps * float(np.median(periods)))))
     t = periods[:, None] * (np.arange(F)[None, :] / F)
-    return gen.evaluate(t)
+    return Batch(tuple(sks), tuple(gen.params), tuple(refs), lams, taus, gen.evaluate(t), gen, travel)
+
+
+class _OneAnimal:
+    """A batch animal's own generator, built (from its fitted parameters) on first use: only
+    :meth:`Motion.at` and friends need it."""
+
+    def __init__(self, sk: Skeleton, p: WalkParams, travel: bool):
+        self._args, self.travel, self._gen = (sk, p), travel, None
+
+    def __getattr__(self, name):
+        if self._gen is None:
+            sk, p = self._args
+            self._gen = WalkGenerator([sk], [p], travel=self.travel, fit=False)
+        return getattr(self._gen, name)
+
+
+def _lam(sk: Skeleton, p: WalkParams) -> float:
+    """lambda of given parameters: hip height over their reference walk's (NaN if not stored)."""
+    try:
+        return sk.hip_height / reference_walk(p.reference).hip_height
+    except ZoomorphError:
+        return float("nan")

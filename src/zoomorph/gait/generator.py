@@ -404,9 +404,14 @@ class WalkGenerator:
     """
 
     def __init__(self, skeletons: Sequence[Skeleton], params: Sequence[WalkParams], travel: bool = True,
-                 kernel: str = "auto"):
+                 kernel: str = "auto", fit: bool = True):
         """kernel: "auto" (compiled kernels when numba is installed), "numba" or "numpy" (the
-        reference implementation; both give the same walk to ~1e-12 m)."""
+        reference implementation; both give the same walk to ~1e-12 m).
+
+        fit: carry pelvis, neck and head where this animal's legs and skull need them
+        (:meth:`_lower_girdles`). False takes the parameters as already fitted, e.g. a
+        :class:`~zoomorph.motion.Motion`'s own ``params`` (fitting them again would lower the
+        body a second time)."""
         if len(skeletons) != len(params):
             raise ValueError("one walk parameter set per skeleton")
         if kernel not in KERNEL_NAMES:
@@ -450,7 +455,12 @@ class WalkGenerator:
         if self._k is not None:
             self._pack_static()
         self._keys()
-        self.lowered = self._lower_girdles()
+        if fit:
+            self.lowered = self._lower_girdles()
+        else:
+            self.lowered = np.zeros((self.B, 2))
+            self.head_raised = np.zeros(self.B)
+            self._adjusted = np.zeros(0, np.int64)
 
     def _lower_girdles(self, iterations: int = 6) -> np.ndarray:
         """Adjust the body carriage where the reference walk does not fit this animal:

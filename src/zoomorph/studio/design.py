@@ -227,6 +227,7 @@ def design_motion(d: Design, library=None, fps: float = FPS) -> Motion:
         raise ValidationError(P, "skeleton")
     p, ref, lam, tau = design_params(d, library)
     gen = WalkGenerator([d.skeleton], [p], travel=False)
+    p = gen.params[0]  # as carried (pelvis / neck lower where the legs need it)
     t, eff = frame_times(p.period, fps)
     return Motion(d.skeleton, p, ref, lam, tau, eff, False, pose_from_result(gen.evaluate(t), 0), gen)
 

@@ -76,6 +76,11 @@ def bench_batch(n, repeat=3):
           f"first run {totals[0]:.3f} s")
     print(f"    before that, walk_params (reference choice, transfer, speed) for the {n} animals: "
           f"{t_params * 1e3:.0f} ms ({n / t_params:,.0f} animals/s, one Python call each)")
+    t0 = time.perf_counter()
+    walk_batch(sks, fps=60)
+    dt = time.perf_counter() - t0
+    print(f"    walk_batch end to end (checks, walk_params, generator, poses): {dt:.3f} s, "
+          f"{n / dt:,.0f} animal-cycles/s")
 
 
 

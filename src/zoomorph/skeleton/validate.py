@@ -42,6 +42,8 @@ _TOP_KEYS = {
     "locations", "sizes", "sources", "notes", "units",
 }
 _NAME_RE = re.compile(r"^[a-z0-9_]+$")
+_BONE_A = np.array([LOC[a] for _, a, _ in BONES])
+_BONE_B = np.array([LOC[b] for _, _, b in BONES])
 
 
 def _is_number(v: Any) -> bool:
@@ -54,19 +56,25 @@ def problems_skeleton(sk: Skeleton) -> list[Problem]:
     L = sk.locations
     S = sk.sizes
     finite_loc = np.isfinite(L).all(axis=1)
-    for i, n in enumerate(LOCATIONS):
+    with np.errstate(invalid="ignore"):
+        far = np.abs(L).max(axis=1) > MAX_COORD
+        bad_size = ~np.isfinite(S) | (S <= 0) | (S > 5.0)
+    # Only the offending rows are looked at one by one (a valid animal costs three array ops).
+    for i in np.nonzero(~finite_loc | far)[0]:
+        n = LOCATIONS[i]
         if not finite_loc[i]:
             P.append(Problem(f"locations.{n}", [float(v) for v in L[i]], "must be finite numbers (no NaN or inf)"))
-        elif np.abs(L[i]).max() > MAX_COORD:
+        else:
             P.append(Problem(f"locations.{n}", [float(v) for v in L[i]],
                              f"is more than {MAX_COORD:g} m from the origin; locations are in metres "
                              "(were these centimetres or millimetres?)"))
-    for i, n in enumerate(SIZED):
+    for i in np.nonzero(bad_size)[0]:
+        n = SIZED[i]
         if not math.isfinite(S[i]):
             P.append(Problem(f"sizes.{n}", float(S[i]), "must be a finite number"))
         elif S[i] <= 0:
             P.append(Problem(f"sizes.{n}", float(S[i]), "must be > 0 (a bone width in metres)"))
-        elif S[i] > 5.0:
+        else:
             P.append(Problem(f"sizes.{n}", float(S[i]), "is wider than 5 m; sizes are in metres"))
     if not (math.isfinite(sk.mass_kg) and sk.mass_kg > 0):
         P.append(Problem("mass_kg", sk.mass_kg, "must be a finite number > 0 (kilograms)"))
@@ -78,10 +86,11 @@ def problems_skeleton(sk: Skeleton) -> list[Problem]:
     def z(n: str) -> float:
         return float(L[LOC[n], 2])
 
-    for bone, a, b in BONES:
-        d = float(np.linalg.norm(L[LOC[a]] - L[LOC[b]]))
-        if d < MIN_BONE:
-            P.append(Problem(f"bones.{bone}", d, f"length from {a} to {b} must be at least {MIN_BONE * 1000:g} mm"))
+    lengths = np.linalg.norm(L[_BONE_A] - L[_BONE_B], axis=1)
+    for k in np.nonzero(lengths < MIN_BONE)[0]:
+        bone, a, b = BONES[k]
+        P.append(Problem(f"bones.{bone}", float(lengths[k]),
+                         f"length from {a} to {b} must be at least {MIN_BONE * 1000:g} mm"))
     for tip in ("toe_tip", "fingertip"):
         if abs(z(tip)) > GROUND_TOL:
             P.append(Problem(f"locations.{tip}", z(tip), f"z must be 0 (on the ground, within {GROUND_TOL * 1000:g} mm)"))

@@ -225,6 +225,39 @@ def test_hip_height_slider_and_animal_pick_change_the_figure(browser, server, ar
     page.context.close()
 
 
+def _bones(px: np.ndarray) -> np.ndarray:
+    """Bone-coloured pixels (the animal's mesh) of a view screenshot: shaded beige is warm
+    (red over blue by several levels), the grid, shadows and background are neutral grey, the
+    human blue-grey."""
+    r, g, b = px[..., 0], px[..., 1], px[..., 2]
+    return (r - b >= 4) & (g - b >= 1) & (px.sum(-1) < 720)
+
+
+def _overlap(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two pixel masks."""
+    return float((a & b).sum() / max((a | b).sum(), 1))
+
+
+def test_travelling_view_follows_the_animal_or_shows_the_track(browser, server, artifacts_dir):
+    page = _open(browser, server)
+    _pause(page)  # at a quarter of the stride: the track puts the animal well away from home
+    home = _view_pixels(page, artifacts_dir / "studio_in_place.png")
+    _label(page, "travelling").click()
+    time.sleep(1.5)
+    follow = _view_pixels(page, artifacts_dir / "studio_travel_follow.png")
+    # Following: the animal stays where it was in the view, the ground has moved under it.
+    assert _bones(home).mean() > 0.005
+    assert _overlap(_bones(follow), _bones(home)) > 0.9
+    ground = (np.abs(follow - home).sum(-1) > 40).mean()
+    assert ground > 0.002, f"only {ground:.4%} of the view changed: the ground did not move"
+    _label(page, "camera follows").click()
+    time.sleep(1.5)
+    track = _view_pixels(page, artifacts_dir / "studio_travel_track.png")
+    # On the track the animal is somewhere else along it.
+    assert _overlap(_bones(track), _bones(home)) < 0.5
+    page.context.close()
+
+
 def test_a_bad_edit_is_rejected_with_a_message_in_that_tab(browser, server, artifacts_dir):
     page = _open(browser, server)
     _tab(page, "Animal")

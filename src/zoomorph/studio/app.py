@@ -72,6 +72,7 @@ class Tab:
         self.rate = 1.0
         self.t = 0.0
         self.travel = False
+        self.follow = True  # travelling: the view keeps the animal, the ground moves
         self.camera = "free"
         self.last_latency_ms = float("nan")
         self._scrub_sent = 0.0
@@ -92,7 +93,7 @@ class Tab:
     def _build_scene(self) -> None:
         sc = self.client.scene
         sc.set_up_direction("+z")
-        sc.add_grid("/ground", width=40.0, height=40.0, plane="xy", cell_size=0.1, section_size=1.0,
+        self.ground = sc.add_grid("/ground", width=40.0, height=40.0, plane="xy", cell_size=0.1, section_size=1.0,
                     cell_color=(215, 218, 222), section_color=(150, 156, 164), cell_thickness=0.8,
                     section_thickness=1.2, shadow_opacity=0.18, fade_distance=40.0)
         hv, hf = human_mesh()
@@ -120,7 +121,8 @@ class Tab:
         for mk in self.markers.values():
             mk.scale = (r, r, 0.35 * r)
         back = float(sk.locations[:, 1].min())
-        self.human.position = (0.0, back - 0.45 - 0.15 * l, 0.0)  # behind the tail: seen in side views
+        self._human_y = back - 0.45 - 0.15 * l  # behind the tail: seen in side views
+        self.human.position = (0.0, self._human_y, 0.0)
         self._pose_now()
 
     def _pose_now(self) -> None:
@@ -131,10 +133,20 @@ class Tab:
         u = (self.t / T) % 1.0
         k = int(u * n) % n
         pos = m.positions[k].copy()
+        ground_y, human_x, human_y = 0.0, 0.0, self._human_y
         if self.travel:
+            # Along a looping track of a few strides, or (following) in place on a ground that
+            # moves back under it at the walking speed: what a camera tracking the animal sees.
             strides = max(2, math.ceil(max(4.0 * m.skeleton.hip_height, 2.0) / m.params.stride))
-            cyc = self.t % (strides * T)
-            pos[:, 1] += m.params.speed * cyc - 0.5 * strides * m.params.stride
+            if self.follow:
+                run = m.params.speed * self.t  # unbounded, so the ground never jumps
+                ground_y = -(run % 1.0)  # the grid repeats every 1 m section
+                lap = strides * m.params.stride
+                human_y = self._human_y + 0.5 * lap - ((run + 0.5 * lap) % lap)
+                human_x = max(0.8, 0.5 * m.skeleton.hip_height)  # passes on the far side, not through
+            else:
+                cyc = self.t % (strides * T)
+                pos[:, 1] += m.params.speed * cyc - 0.5 * strides * m.params.stride
         q = wxyz_from_xyzw(m.pose.world_rotations[k])
         c = m.contacts[k]
         with self.scene_lock:
@@ -142,6 +154,8 @@ class Tab:
             if mesh is None:
                 return
             with self.client.atomic():
+                self.ground.position = (0.0, ground_y, 0.0)
+                self.human.position = (human_x, human_y, 0.0)
                 for j in range(len(JOINTS)):
                     b = mesh.bones[j]
                     b.wxyz = q[j]
@@ -178,7 +192,7 @@ class Tab:
         y0, y1 = float(L[:, 1].min()), float(L[:, 1].max())
         h = float(L[:, 2].max())
         ext = max(y1 - y0, h, 0.05)
-        if self.travel:
+        if self.travel and not self.follow:  # frame the whole track
             m = self.session.motion
             strides = max(2, math.ceil(max(4.0 * sk.hip_height, 2.0) / m.params.stride))
             ext = max(ext, 0.7 * strides * m.params.stride)
@@ -347,6 +361,10 @@ class Tab:
         self.scrub.on_update(self._on_scrub)
         self.travel_box = gui.add_checkbox("travelling", False, hint="Walk along the ground (off: in place)")
         self.travel_box.on_update(self._on_travel)
+        self.follow_box = gui.add_checkbox("camera follows", True,
+                                           hint="Travelling: the view keeps the animal and the ground moves "
+                                                "(off: the animal walks along a track of a few strides)")
+        self.follow_box.on_update(self._on_travel)
         self.cam = gui.add_button_group("camera", CAMERAS)
         self.cam.on_click(lambda e: self._on_camera(e.target.value))
         self.show_contacts = gui.add_checkbox("foot contact markers", True)
@@ -372,6 +390,7 @@ class Tab:
         if e.client is None:
             return
         self.travel = bool(self.travel_box.value)
+        self.follow = bool(self.follow_box.value)
         self._pose_now()
         if self.camera != "free":
             self._set_camera(self.camera)

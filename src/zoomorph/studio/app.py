@@ -8,6 +8,8 @@ animation thread poses every tab's skinned mesh about 30 times a second.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import threading
 import time
@@ -650,7 +652,10 @@ class StudioApp:
         self.designs = dz.designs_dir(designs)
         self.tabs: dict[int, Tab] = {}
         self._lock = threading.Lock()
-        self.server = viser.ViserServer(host=host, port=port, label="zoomorph studio", verbose=False)
+        # viser prints its own address banner whatever ``verbose`` says; ours (with the
+        # designs folder) is the one line the user needs, so the banner goes nowhere.
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server = viser.ViserServer(host=host, port=port, label="zoomorph studio", verbose=False)
         ic = self.server.initial_camera
         ic.up = (0.0, 0.0, 1.0)
         ic.position = (-4.0, 0.6, 1.3)

@@ -73,6 +73,8 @@ def test_bone_mesh_is_well_formed(name: str) -> None:
     lo = sk.joint_positions.min(0) - sk.joint_sizes.max()
     hi = sk.joint_positions.max(0) + sk.joint_sizes.max()
     assert (P >= lo).all() and (P <= hi).all()
+    # Nothing below the ground at rest (an elephant's foot knobs used to reach 75 mm into it).
+    assert P[:, 2].min() >= 0.0
 
 
 def test_bone_mesh_sizes_colours_and_skinning() -> None:

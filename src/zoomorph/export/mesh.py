@@ -217,6 +217,10 @@ def _bones(sk: Skeleton) -> _Group:
     foot = np.array([n.startswith(("toe_", "finger_")) for n in names])
     lift = np.where(foot, 0.8 * rb, 0.0)[:, None] * frac  # (B, V)
     verts = verts + lift[..., None] * up[:, None, :]
+    # A joint knob wider than the joint is high (an elephant's MCP 65 mm up with a 140 mm
+    # knob) still reaches below the ground: the foot bones get a flat sole at z = 0.
+    sole = np.array([n.startswith(("toe_", "finger_", "metatarsus_", "metacarpal_")) for n in names])
+    verts[sole, :, 2] = np.maximum(verts[sole, :, 2], 0.0)
     drive = np.array([_driver(x, y) for _, x, y in bones])
     nv = verts.shape[1]
     joints = np.stack([np.repeat(drive[:, None], nv, 1), np.zeros((len(bones), nv), int)], -1)

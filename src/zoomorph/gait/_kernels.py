@@ -152,11 +152,6 @@ def _v(a, i):
 
 
 @_jit
-def _mod1(x):
-    return np.mod(x, 1.0)
-
-
-@_jit
 def _below(d):
     return math.atan2(-d[2], d[1])
 

@@ -350,15 +350,20 @@ def _foot_angle(b, limb, which, side, w, fx, fc, fk):
 
 # =========================================================================== IK
 @_jit
-def _two_bone_end(root, target, l1, l2):
-    """_two_bone's end point alone (the target clamped to the chain's reach), same arithmetic."""
+def _toward(root, target):
+    """Distance root -> target and the unit direction (straight down when they coincide)."""
     v = _sub(target, root)
     d = _norm(v)
     if d > EPS:
         n = max(d, EPS)
-        u = (v[0] / n, v[1] / n, v[2] / n)
-    else:
-        u = (0.0, 0.0, -1.0)
+        return d, (v[0] / n, v[1] / n, v[2] / n)
+    return d, (0.0, 0.0, -1.0)
+
+
+@_jit
+def _two_bone_end(root, target, l1, l2):
+    """_two_bone's end point alone (the target clamped to the chain's reach), same arithmetic."""
+    d, u = _toward(root, target)
     dc = min(max(d, abs(l1 - l2)), l1 + l2)
     return (root[0] + dc * u[0], root[1] + dc * u[1], root[2] + dc * u[2])
 
@@ -366,13 +371,7 @@ def _two_bone_end(root, target, l1, l2):
 @_jit
 def _two_bone(root, target, l1, l2, pole):
     """generator.two_bone_ik for one chain: joint, end, reachable."""
-    v = _sub(target, root)
-    d = _norm(v)
-    if d > EPS:
-        n = max(d, EPS)
-        u = (v[0] / n, v[1] / n, v[2] / n)
-    else:
-        u = (0.0, 0.0, -1.0)
+    d, u = _toward(root, target)
     dmax = l1 + l2
     dmin = abs(l1 - l2)
     reachable = (d <= dmax * (1 + 1e-12)) and (d >= dmin * (1 - 1e-12))

@@ -96,8 +96,8 @@ class Tab:
         sc = self.client.scene
         sc.set_up_direction("+z")
         self.ground = sc.add_grid("/ground", width=40.0, height=40.0, plane="xy", cell_size=0.1, section_size=1.0,
-                    cell_color=(215, 218, 222), section_color=(150, 156, 164), cell_thickness=0.8,
-                    section_thickness=1.2, shadow_opacity=0.18, fade_distance=40.0)
+                                  cell_color=(215, 218, 222), section_color=(150, 156, 164), cell_thickness=0.8,
+                                  section_thickness=1.2, shadow_opacity=0.18, fade_distance=40.0)
         hv, hf = human_mesh()
         self.human = sc.add_mesh_simple("/human", hv, hf, color=HUMAN_COLOR, material="standard",
                                         flat_shading=False, cast_shadow=True, receive_shadow=True)

@@ -101,15 +101,32 @@ def _slider_value(page, label: str) -> float:
     return float(_row(page, label).locator("[role=slider]").first.get_attribute("aria-valuenow"))
 
 
-def _set_slider(page, label: str, value: float) -> None:
-    box = _row(page, label).locator("input.mantine-NumberInput-input").first
-    box.click()
-    box.fill(f"{value:.4f}")
-    box.press("Enter")
-    # Blur whatever has the focus: the server's answer can re-render this row (new slider
-    # ranges after a skeleton edit) before a locator-based blur finds the old input again.
-    # Callers check that the value arrived (_wait_value).
-    page.evaluate("() => document.activeElement && document.activeElement.blur()")
+def _set_slider(page, label: str, value: float, tries: int = 3, accepted: bool = True) -> None:
+    """Type a value into a slider's number box and submit it.
+
+    The server's answer to an edit can re-render the row (new slider ranges after a
+    skeleton edit), so the input a locator resolved may be detached between fill and
+    Enter; the keys then go to whatever has the focus and the whole entry is retried
+    (a fresh locator) until the slider shows the value. Callers still check the value
+    (_wait_value). ``accepted=False``: the value is expected to be refused, so a detached
+    input is retried but a slider that does not show it is not."""
+    from playwright.sync_api import Error as PlaywrightError
+
+    for attempt in range(tries):
+        try:
+            box = _row(page, label).locator("input.mantine-NumberInput-input").first
+            box.click(timeout=10_000)
+            box.fill(f"{value:.4f}", timeout=10_000)
+            page.keyboard.press("Enter")
+        except PlaywrightError:
+            if attempt == tries - 1:
+                raise
+            time.sleep(0.5)
+            continue
+        # Blur whatever has the focus (not a locator: it may have been re-rendered).
+        page.evaluate("() => document.activeElement && document.activeElement.blur()")
+        if not accepted or abs(_wait_value(page, label, value, timeout=8.0) - value) <= 1e-3:
+            return
 
 
 def _pick(page, label: str, option: str) -> None:
@@ -263,7 +280,7 @@ def test_a_bad_edit_is_rejected_with_a_message_in_that_tab(browser, server, arti
     _tab(page, "Animal")
     knee = _slider_value(page, "knee z")
     ankle = _slider_value(page, "ankle z")
-    _set_slider(page, "ankle z", knee + 0.2)  # the ankle above the knee breaks the anatomy
+    _set_slider(page, "ankle z", knee + 0.2, accepted=False)  # the ankle above the knee breaks the anatomy
     page.get_by_text("rejected", exact=False).first.wait_for(timeout=10_000)
     assert _wait_value(page, "ankle z", ankle) == pytest.approx(ankle, abs=1e-3)  # reverted
     page.screenshot(path=str(artifacts_dir / "studio_rejected.png"))

@@ -327,3 +327,64 @@ def test_walk_file_doc_lists_every_parameter():
             continue
         key = f["name"] + ("_deg" if f["kind"] == "angle" else "")
         assert f"`{key}`" in doc, key
+
+
+# ------------------------------------------------------------------ soft reach
+@given(st.floats(0.0, 3.0), st.floats(0.1, 2.0), st.floats(0.0, 0.1))
+def test_soft_reach_eases_in_below_the_margin(d, reach, frac):
+    from zoomorph.gait.generator import soft_reach
+
+    width = frac * reach
+    g = float(soft_reach(np.float64(d), reach, width))
+    assert g <= d + 1e-15 and g <= reach + 1e-15
+    if d <= reach - width:
+        assert g == d
+    # monotone
+    assert float(soft_reach(np.float64(d + 1e-6), reach, width)) >= g - 1e-15
+
+
+def test_soft_reach_joins_with_equal_slope():
+    from zoomorph.gait.generator import soft_reach
+
+    reach, width = 1.0, 0.03
+    d0 = reach - width
+    h = 1e-6
+    left = (soft_reach(np.float64(d0), reach, width) - soft_reach(np.float64(d0 - h), reach, width)) / h
+    right = (soft_reach(np.float64(d0 + h), reach, width) - soft_reach(np.float64(d0), reach, width)) / h
+    assert left == pytest.approx(1.0, abs=1e-6) and right == pytest.approx(1.0, abs=1e-5)
+
+
+def _sharpest_corner(motion, name: str, samples: int = 480) -> float:
+    """Largest |second difference| (deg per sample^2) of a joint's flexion over one cycle."""
+    from zoomorph.plot.walk import joint_curves
+
+    c = joint_curves(motion, samples=samples)
+    v = c[name][:-1] if c["percent"][-1] >= 100 else c[name]
+    return float(np.abs(np.diff(np.r_[v, v[:2]], 2)).max())
+
+
+def test_a_planted_leg_straightens_smoothly():
+    """Regression: the bear's planted hind leg ran into the reach margin in mid-stance and the
+    per-frame repair stopped the knee with a corner (2.2 deg per sample^2 at 480 samples);
+    the soft reach zone eases it in (the heel starts to rise) and the corner is gone."""
+    m = zm.walk(zm.animal("brown_bear"))
+    assert _sharpest_corner(m, "knee_l") < 0.8
+    assert _sharpest_corner(m, "hip_l") < 0.8
+    q = quality(m)
+    assert q.unreachable_frames == 0
+
+
+def test_soft_reach_leaves_legs_that_never_stretch_alone():
+    """The easing only acts within SOFT_REACH of full stretch during stance: a walk whose
+    legs stay bent is identical with the zone switched off."""
+    from zoomorph.gait.generator import WalkGenerator
+
+    for name, same in (("cheetah", True), ("brown_bear", False)):
+        sk = zm.animal(name)
+        p = walk_params(sk)[0]
+        a = WalkGenerator([sk], [p], kernel="numpy")
+        b = WalkGenerator([sk], [p], kernel="numpy")
+        b.soft = np.zeros_like(b.soft)
+        t = np.linspace(0, a.params[0].period, 120, endpoint=False)
+        diff = np.abs(a.evaluate(t).positions - b.evaluate(t).positions).max()
+        assert (diff < 1e-12) == same, (name, diff)

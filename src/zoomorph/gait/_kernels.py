@@ -47,7 +47,8 @@ SWING_REST, RB0, RB1, RB2, RB3, BS0, BS1, BS2, BS3 = range(9)
 TRI_H0, TRI_H1, TRI_F0, TRI_F1, REST_WRIST, SHOULDER_Y, WIDTH_H, WIDTH_F = range(9, 17)
 DUTY, STRIDE, CADENCE, SPEED, CENTRE_H, CENTRE_F, HEIGHT_H, HEIGHT_F = range(17, 25)
 HEAD_PITCH, SCAP_SWING, HEEL_PITCH, PH_HL, PH_HR, PH_FL, PH_FR, LIM_H, LIM_F = range(25, 34)
-NSC = 34
+SOFT_H, SOFT_F = 34, 35
+NSC = 36
 
 J = len(JOINTS)
 PARENTS = np.array(JOINT_PARENTS, np.int64)
@@ -399,6 +400,34 @@ def _two_bone(root, target, l1, l2, pole):
 
 
 @_jit
+def _window(w, d):
+    """generator.stance_window."""
+    if w < d:
+        return math.sin(math.pi * min(w / d, 1.0)) ** 2
+    return 0.0
+
+
+@_jit
+def _soft_reach(d, reach, width):
+    """generator.soft_reach for one distance."""
+    d0 = reach - width
+    if d > d0:
+        return d0 + width * math.tanh(max(d - d0, 0.0) / max(width, 1e-12))
+    return d
+
+
+@_jit
+def _reach_target(d, reach, width, joint, end, top):
+    """generator.reach_target for one chain."""
+    my, mz = end[1] - joint[1], end[2] - joint[2]
+    gy, gz = end[1] - top[1], end[2] - top[2]
+    sin = abs(my * gz - mz * gy) / max(math.sqrt(my * my + mz * mz) * math.sqrt(gy * gy + gz * gz), 1e-12)
+    x = min(max(sin / 0.5, 0.0), 1.0)
+    c = x * x * (3.0 - 2.0 * x)
+    return min(d - (d - _soft_reach(d, reach, width)) * c, reach)
+
+
+@_jit
 def _circle_circle(c1y, c1z, r1, c2y, c2z, r2, py, pz):
     dy, dz = c2y - c1y, c2z - c1z
     d = math.sqrt(dy * dy + dz * dz)
@@ -422,8 +451,8 @@ def _circle_circle(c1y, c1z, r1, c2y, c2z, r2, py, pz):
 @_jit
 def _reach_repair(joint, length, lat, top, end, reach):
     """Turn the bone joint -> end (metatarsus about the MTP, metacarpal about the MCP) until
-    ``end`` is within ``reach`` of ``top`` (hip, shoulder): circle (joint, length) meets circle
-    (top, reach) in end's sagittal plane. Returns the new angle below horizontal, the new end
+    ``end`` is at distance ``reach`` from ``top`` (hip, shoulder): circle (joint, length) meets
+    circle (top, reach) in end's sagittal plane. Returns the new angle below horizontal, the new end
     and whether the circles met."""
     s = math.sqrt(max(0.0, 1.0 - lat * lat))
     dx = end[0] - top[0]
@@ -434,15 +463,19 @@ def _reach_repair(joint, length, lat, top, end, reach):
 
 
 @_jit
-def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle_rest):
+def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle_rest, width):
     """generator._hind_chain: knee, ankle, mtp, toe, beta, reachable, ankle_goal."""
     mtp = _sub(toe, _mul(_dir(alpha, lat_toe), L[3]))
     ankle = _sub(mtp, _mul(_dir(beta, lat_meta), L[2]))
     reach = REACH * (L[0] + L[1])
     ok = True
     if repair:
-        if _norm(_sub(ankle, hip)) > reach:
-            beta, ankle, ok = _reach_repair(mtp, L[2], lat_meta, hip, ankle, reach)
+        d = _norm(_sub(ankle, hip))
+        target = _reach_target(d, reach, width, mtp, ankle, hip)
+        if target < d:
+            nb, na, hit = _reach_repair(mtp, L[2], lat_meta, hip, ankle, target)
+            if hit or d > reach:  # an easing the turn cannot reach is dropped
+                beta, ankle, ok = nb, na, hit
     knee, end, reach_ok = _two_bone(hip, ankle, L[0], L[1], pole)
     goal = ankle
     if repair:
@@ -463,7 +496,8 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
 
 
 @_jit
-def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_vec, swing_rest, k_swing, repair):
+def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_vec, swing_rest, k_swing, repair,
+                width):
     """generator._fore_chain: shoulder, elbow, wrist, mcp, tip, beta, R_scap, reachable, wrist_goal."""
     mcp = _sub(tip, _mul(_dir(alpha, lat_finger), L[4]))
     wrist = _sub(mcp, _mul(_dir(beta, lat_mc), L[3]))
@@ -471,16 +505,23 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
     ok = True
     R_scap = R_th
     shoulder = scap
-    for _ in range(3 if repair else 1):
+    target, d = reach, 0.0
+    for it in range(3 if repair else 1):
         sw = _below(_mtv(R_th, _sub(wrist, scap)))
         phi = -k_swing * (sw - swing_rest)
         R_scap = _mm(R_th, _rx(phi))
         shoulder = _add(scap, _mv(R_scap, scap_vec))
         if not repair:
             break
-        if not (_norm(_sub(wrist, shoulder)) > reach):
-            break
-        beta, wrist, ok = _reach_repair(mcp, L[3], lat_mc, shoulder, wrist, reach)
+        if it == 0:
+            d = _norm(_sub(wrist, shoulder))
+            target = _reach_target(d, reach, width, mcp, wrist, shoulder)
+            if not (target < d):
+                break
+        nb, nw, hit = _reach_repair(mcp, L[3], lat_mc, shoulder, wrist, target)
+        if it == 0 and not (hit or d > reach):
+            break  # an easing the turn cannot reach is dropped
+        beta, wrist, ok = nb, nw, hit
     elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
     if not reach_ok:
         mcp = _add(end, _mul(_dir(beta, lat_mc), L[3]))
@@ -489,21 +530,21 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
 
 
 @_jit
-def _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, repair):
+def _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, repair, width):
     hip = _add(sac, _mv(R_pe, _v(offs[b, 0], side)))
     pl = _mv(R_pe, _v(pole[b, 0], side))
     knee, ankle, mtp, toe, beta, ok, goal = _hind_chain(hip, tgt, alpha, beta, L[b, 0], lat[b, 0, side, 0],
-                                                        lat[b, 0, side, 1], pl, repair, sc[b, RB1])
+                                                        lat[b, 0, side, 1], pl, repair, sc[b, RB1], width)
     return hip, knee, ankle, mtp, toe, beta, ok, goal
 
 
 @_jit
-def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair):
+def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair, width):
     o = _v(offs[b, 1], side)
     scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
     return (scap,) + _fore_chain(scap, R_tr, tgt, alpha, beta, L[b, 1], lat[b, 1, side, 0], lat[b, 1, side, 1],
                                  _v(pole[b, 1], side), _v(offs[b, 2], side), sc[b, SWING_REST], sc[b, SCAP_SWING],
-                                 repair)
+                                 repair, width)
 
 
 # =========================================================================== rotations
@@ -653,10 +694,11 @@ def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, s
                     contacts[b, f, foot] = w < d
                     _put(targets[b, f, foot], tgt)
                     pivot[b, f, foot] = pv
+                    width = sc[b, SOFT_H + limb] * _window(w, d)
                     if limb == 0:
                         idx = HIND_IDX[side]
                         hip, knee, ankle, mtp, toe, _, ok, _ = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L,
-                                                                          lat, pole, offs, True)
+                                                                          lat, pole, offs, True, width)
                         pts = (hip, knee, ankle, mtp, toe)
                         for i in range(5):
                             _put(P[idx[i]], pts[i])
@@ -667,7 +709,8 @@ def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, s
                         idx = FORE_IDX[side]
                         so = so_l if side == 0 else so_r
                         scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
-                                                                              beta, sc, L, lat, pole, offs, True)
+                                                                              beta, sc, L, lat, pole, offs, True,
+                                                                              width)
                         pts = (scap, sh, el, wr, mc, tp)
                         for i in range(6):
                             _put(P[idx[i]], pts[i])
@@ -743,11 +786,13 @@ def _probe_at(b, u, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, f
 def _probe_foot(b, limb, side, u, sac, R_pe, spine, R_tr, so, sc, L, lat, pole, offs, fx, fc, fk):
     """One foot of the probe: the girdle drop it needs, 1.0 where out of reach (else 0.0)."""
     _, tgt, _, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
+    # A hard reach limit: the body comes down where a leg would need the repair (generator._limb_chain).
     if limb == 0:
-        top, _, _, _, _, _, ok, goal = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, True)
+        top, _, _, _, _, _, ok, goal = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, True,
+                                                0.0)
         return _need(top, goal, sc[b, LIM_H]), 0.0 if ok else 1.0
     _, top, _, _, _, _, _, _, ok, goal = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs,
-                                                  True)
+                                                  True, 0.0)
     return _need(top, goal, sc[b, LIM_F]), 0.0 if ok else 1.0
 
 
@@ -838,7 +883,8 @@ def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat
     """A beta candidate at a key: reachable, not hyperextended, forelimb arc convex and carpus
     not past its lock (generator._search_beta's ``ok``)."""
     if limb == 0:
-        hip, knee, ankle, mtp, toe, _, _, _ = _hind_at(b, side, sac, R_pe, tgt, al, be, sc, L, lat, pole, offs, False)
+        hip, knee, ankle, mtp, toe, _, _, _ = _hind_at(b, side, sac, R_pe, tgt, al, be, sc, L, lat, pole, offs, False,
+                                                       0.0)
         ok = _norm(_sub(ankle, hip)) <= sc[b, LIM_H]
         tk = _turn(_sub(knee, hip), _sub(ankle, knee))
         ta = _turn(_sub(ankle, knee), _sub(mtp, ankle))
@@ -846,7 +892,7 @@ def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat
         ok = ok and (_unwrap(ta, sc[b, RB1]) * sc[b, BS1] > BEND_MARGIN)
     else:
         scap, sh, el, wr, mc, tp, _, _, _, _ = _fore_at(b, side, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs,
-                                                        False)
+                                                        False, 0.0)
         ok = _norm(_sub(wr, sh)) <= sc[b, LIM_F]
         ts = _turn(_sub(sh, scap), _sub(el, sh))
         e = _sub(wr, el)

@@ -57,6 +57,12 @@ _HIND_IDX = np.array([[JOINT[f"{n}_{s}"] for n in HIND] for s in SIDES])  # (S, 
 _FORE_IDX = np.array([[JOINT[f"{n}_{s}"] for n in FORE] for s in SIDES])  # (S, 6)
 #: Reach margin: a leg is never stretched beyond this fraction of its full length.
 REACH = 0.998
+#: Width of the soft reach zone, as a fraction of the leg's full length: during stance a
+#: hip -> ankle (shoulder -> wrist) distance that would come closer than this to the reach
+#: margin is eased in (``soft_reach``), so a planted leg straightens smoothly (the heel or
+#: fetlock starts to rise) instead of locking with a corner. Never wider than the room the
+#: leg has above its rest extension; widest at mid-stance (``stance_window``).
+SOFT_REACH = 0.03
 BEND_MARGIN = math.radians(0.5)
 WRIST_LOCK = math.radians(10.0)
 #: Beta candidates searched around the formula value at the keys (the add-on stepped 10 deg).
@@ -249,6 +255,37 @@ def _pitch_to_height(offset: np.ndarray, dz_target: np.ndarray) -> np.ndarray:
 
 
 # =========================================================================== limb chains
+def soft_reach(d: np.ndarray, reach: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """The distance a leg is given for a wanted distance ``d``: ``d`` itself up to
+    ``reach - width``, then ``reach - width + width * tanh((d - reach + width) / width)``,
+    which stays below ``reach`` and joins the identity with equal slope and curvature."""
+    d0 = reach - width
+    x = np.maximum(d - d0, 0.0) / np.maximum(width, 1e-12)
+    return np.where(d > d0, d0 + width * np.tanh(x), d)
+
+
+def reach_target(d, reach, width, joint, end, top):
+    """The distance (m) the per-frame repair gives ``top`` (hip, shoulder) -> ``end`` (ankle,
+    wrist) when the bone joint -> end (metatarsus, metacarpal) turns about ``joint``: at most
+    ``reach``, and eased in over the soft zone (``soft_reach``) by as much as turning that
+    bone can do without a jump: the easing fades out (smoothstep) as the bone comes within
+    30 deg of pointing along top -> end, where a small change of distance needs a large
+    turn. Points (..., 3), distances (...)."""
+    m = end[..., 1:] - joint[..., 1:]
+    g = end[..., 1:] - top[..., 1:]
+    cross = m[..., 0] * g[..., 1] - m[..., 1] * g[..., 0]
+    sin = np.abs(cross) / np.maximum(np.linalg.norm(m, axis=-1) * np.linalg.norm(g, axis=-1), 1e-12)
+    x = np.clip(sin / 0.5, 0.0, 1.0)
+    c = x * x * (3.0 - 2.0 * x)
+    return np.minimum(d - (d - soft_reach(d, reach, width)) * c, reach)
+
+
+def stance_window(w: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Weight of the soft reach zone at local phase w: sin^2(pi w / d) in stance (w < d),
+    zero in swing; it and its slope vanish at contact and release."""
+    return np.where(w < d, np.sin(np.pi * np.minimum(w / d, 1.0)) ** 2, 0.0)
+
+
 def _dir(angle: np.ndarray, lat: np.ndarray) -> np.ndarray:
     """Unit segment direction with lateral component ``lat`` and angle below forward horizontal."""
     angle, lat = np.broadcast_arrays(angle, lat)
@@ -256,26 +293,32 @@ def _dir(angle: np.ndarray, lat: np.ndarray) -> np.ndarray:
     return np.stack([lat, s * np.cos(angle), -s * np.sin(angle)], -1)
 
 
-def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair=True, ankle_rest=None):
-    """Hind leg from its toe-tip target up. All ``(..., 3)`` / ``(...)``; L ``(..., 4)``.
+def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair=True, ankle_rest=None, soft=0.0):
+    """Hind leg from its toe-tip target up. All ``(..., 3)`` / ``(...)``; L ``(..., 4)``;
+    soft: width (m) of the soft reach zone (0: a hard limit at the reach margin).
 
     Returns dict of joint positions, the (possibly repaired) beta and reach flags.
     """
     mtp = toe - L[..., 3, None] * _dir(alpha, lat_toe)
     ankle = mtp - L[..., 2, None] * _dir(beta, lat_meta)
     reach = REACH * (L[..., 0] + L[..., 1])
+    width = np.asarray(soft, float)
     ok = np.ones(hip.shape[:-1], bool)
     if repair:
         d = np.linalg.norm(ankle - hip, axis=-1)
-        need = d > reach
+        target = reach_target(d, reach, width, mtp, ankle, hip)
+        need = target < d
         if np.any(need):
-            # Rotate the metatarsus about the MTP until the ankle is within reach of the hip:
-            # circle (MTP, L_meta) meets circle (hip, reach) in the ankle's sagittal plane.
+            # Rotate the metatarsus about the MTP until the ankle is at that distance from the
+            # hip: circle (MTP, L_meta) meets circle (hip, target) in the ankle's sagittal
+            # plane (the metatarsus keeps its lateral part).
             s = np.sqrt(np.maximum(0.0, 1.0 - lat_meta**2))
             dx = ankle[..., 0] - hip[..., 0]
-            r2 = np.sqrt(np.maximum(reach**2 - dx**2, 1e-12))
+            r2 = np.sqrt(np.maximum(target**2 - dx**2, 1e-12))
             hit = circle_circle(mtp[..., 1:], L[..., 2] * s, hip[..., 1:], r2, ankle[..., 1:])
             new_beta = _below(np.concatenate([np.zeros_like(dx)[..., None], mtp[..., 1:] - hit.point], -1))
+            # An easing the turn cannot reach is dropped (the leg is within reach as it is).
+            need = need & (hit.ok | (d > reach))
             beta = np.where(need, new_beta, beta)
             ok = np.where(need, hit.ok, ok)
             ankle = mtp - L[..., 2, None] * _dir(beta, lat_meta)
@@ -305,14 +348,16 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair=True, 
 
 
 def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, rest_scap_vec, swing_rest, k_swing,
-                repair=True, iterations=3):
-    """Forelimb from its fingertip target up: MCP, wrist, scapula swing, shoulder, elbow."""
+                repair=True, iterations=3, soft=0.0):
+    """Forelimb from its fingertip target up: MCP, wrist, scapula swing, shoulder, elbow;
+    soft as in :func:`_hind_chain`."""
     mcp = tip - L[..., 4, None] * _dir(alpha, lat_finger)
     wrist = mcp - L[..., 3, None] * _dir(beta, lat_mc)
     reach = REACH * (L[..., 1] + L[..., 2])
+    width = np.asarray(soft, float)
     ok = np.ones(scap.shape[:-1], bool)
     Rt_T = np.swapaxes(R_thorax, -1, -2)
-    for _ in range(iterations if repair else 1):
+    for it in range(iterations if repair else 1):
         # Scapula swing: a share of the limb's swing angle measured in the thorax frame.
         sw = _below(_mv(Rt_T, wrist - scap))
         phi = -k_swing * (sw - swing_rest)
@@ -320,15 +365,21 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
         shoulder = scap + _mv(R_scap, rest_scap_vec)
         if not repair:
             break
-        d = np.linalg.norm(wrist - shoulder, axis=-1)
-        need = d > reach
-        if not np.any(need):
-            break
+        if it == 0:
+            # The eased distance is fixed by the wanted wrist; the later rounds only follow
+            # the shoulder, which the scapula swing moves with the wrist.
+            d = np.linalg.norm(wrist - shoulder, axis=-1)
+            target = reach_target(d, reach, width, mcp, wrist, shoulder)
+            need = target < d
+            if not np.any(need):
+                break
         s = np.sqrt(np.maximum(0.0, 1.0 - lat_mc**2))
         dx = wrist[..., 0] - shoulder[..., 0]
-        r2 = np.sqrt(np.maximum(reach**2 - dx**2, 1e-12))
+        r2 = np.sqrt(np.maximum(target**2 - dx**2, 1e-12))
         hit = circle_circle(mcp[..., 1:], L[..., 3] * s, shoulder[..., 1:], r2, wrist[..., 1:])
         new_beta = _below(np.concatenate([np.zeros_like(dx)[..., None], mcp[..., 1:] - hit.point], -1))
+        if it == 0:
+            need = need & (hit.ok | (d > reach))  # an easing the turn cannot reach is dropped
         beta = np.where(need, new_beta, beta)
         ok = np.where(need, hit.ok, ok)
         wrist = mcp - L[..., 3, None] * _dir(beta, lat_mc)
@@ -451,6 +502,7 @@ class WalkGenerator:
                                    np.zeros((self.B, 2))], -1),
         }
         self.reach_limit = self._reach_limit()  # (B, 2) hind, fore
+        self.soft = self._soft_width()  # (B, 2) hind, fore
         self._beta = {}  # limb -> (B, S, 2) beta at contact / release (kept across subset rebuilds)
         if self._k is not None:
             self._pack_static()
@@ -718,15 +770,17 @@ class WalkGenerator:
             fk["ip_alpha"] = PeriodicPchip(fk["w"], fk["alpha"], kernels=self._k)
             fk["ip_beta"] = PeriodicPchip(fk["beta_w"], fk["beta"], kernels=self._k)
 
-    def _chain(self, limb, body, alpha, beta, tgt, repair=True):
+    def _chain(self, limb, body, alpha, beta, tgt, repair=True, soft=0.0):
         """Limb chains for both sides at the frames of ``body`` (B, N); alpha, beta: (B, S, N);
-        tgt: (B, S, N, 3). (Key poses with candidate axes go through :meth:`_chain_keys`.)"""
+        tgt: (B, S, N, 3); soft: (B, S, N) soft reach widths. (Key poses with candidate axes go
+        through :meth:`_chain_keys`.)"""
         rig = self.rig
         if limb == "hind":
             hip = body["sacrum"][:, None] + _mv(body["R_pelvis"][:, None], self.off["hip"][:, :, None])  # (B, S, N, 3)
             pole = _mv(body["R_pelvis"][:, None], rig.pole_knee[:, :, None])
             ch = _hind_chain(hip, tgt, alpha, beta, rig.lengths_hind[:, None, None], rig.lat_toe[:, :, None],
-                             rig.lat_meta[:, :, None], pole, repair=repair, ankle_rest=rig.rest_bend[:, None, None, 1])
+                             rig.lat_meta[:, :, None], pole, repair=repair, ankle_rest=rig.rest_bend[:, None, None, 1],
+                             soft=soft)
             ch["hip"] = np.broadcast_to(hip, ch["knee"].shape)
             return ch
         R_th = body["R_trunk"][:, None]  # (B, 1, N, 3, 3)
@@ -734,7 +788,8 @@ class WalkGenerator:
         scap = body["spine"][:, None] + _mv(R_th, self.off["scap"][:, :, None] + so[..., None] * np.array([0.0, 0.0, 1.0]))
         ch = _fore_chain(scap, R_th, tgt, alpha, beta, rig.lengths_fore[:, None, None], rig.lat_finger[:, :, None],
                          rig.lat_metacarpal[:, :, None], rig.pole_elbow[:, :, None], self.off["scap_vec"][:, :, None],
-                         rig.swing_rest[:, None, None], self.p["scapula_swing"][:, None, None], repair=repair)
+                         rig.swing_rest[:, None, None], self.p["scapula_swing"][:, None, None], repair=repair,
+                         soft=soft)
         ch["scap"] = np.broadcast_to(scap, ch["shoulder"].shape)
         return ch
 
@@ -836,11 +891,16 @@ class WalkGenerator:
         ch["scap"] = scapC
         return ch
 
-    def _limb_chain(self, limb, body, w, tgt, pitch):
+    def _limb_chain(self, limb, body, w, tgt, pitch, soft=True):
+        """Limb chains at local phases w with the per-frame repairs; soft=False: a hard reach
+        limit (the probe of :meth:`_reach_deficit` lowers the body where a leg would need the
+        repair; the poses then ease a leg near full stretch in)."""
         fk = self.foot[limb]
         alpha = fk["ip_alpha"](w) - pitch
         beta = fk["ip_beta"](w) - pitch
-        return self._chain(limb, body, alpha, beta, tgt)
+        li = 0 if limb == "hind" else 1
+        width = self.soft[:, li, None, None] * stance_window(w, self.p["duty_factor"][:, None, None]) if soft else 0.0
+        return self._chain(limb, body, alpha, beta, tgt, soft=width)
 
     def _reach_deficit(self, active: np.ndarray, n: int = 96):
         """How far (m) pelvis and neck must come down so that every foot is reachable over the
@@ -875,7 +935,7 @@ class WalkGenerator:
         for li, limb in enumerate(("hind", "fore")):
             w = np.mod(u[:, None, :] - self.phase[limb][:, :, None], 1.0)
             tgt, pitch, _ = self._limb_targets(w, limb)
-            ch = self._limb_chain(limb, body, w, tgt, pitch)
+            ch = self._limb_chain(limb, body, w, tgt, pitch, soft=False)
             top, end = (ch["hip"], ch["ankle_goal"]) if limb == "hind" else (ch["shoulder"], ch["wrist_goal"])
             top, end = top[active], end[active]  # (A, S, n, 3)
             reach = self.reach_limit[active, li, None, None]
@@ -886,6 +946,18 @@ class WalkGenerator:
             past[active, li] = ~np.all(ch["reachable"][active], axis=(1, 2))
         low[active] = lowest[active].min(-1)
         return out[0], out[1], low, past
+
+    def _soft_width(self) -> np.ndarray:
+        """(B, 2) widths (m) of the soft reach zone of the hind and fore leg at mid-stance:
+        SOFT_REACH of the leg's length, at most the room between its rest extension and the
+        reach margin (an elephant's nearly straight leg gets almost none)."""
+        rig, rest = self.rig, self.rig.rest
+        out = []
+        for L, a, b in ((rig.lengths_hind[:, 0] + rig.lengths_hind[:, 1], "hip_l", "ankle_l"),
+                        (rig.lengths_fore[:, 1] + rig.lengths_fore[:, 2], "shoulder_l", "wrist_l")):
+            rest_d = np.linalg.norm(rest[:, JOINT[b]] - rest[:, JOINT[a]], axis=-1)
+            out.append(np.clip(REACH * L - rest_d, 0.0, SOFT_REACH * L))
+        return np.stack(out, -1)
 
     def _reach_limit(self) -> np.ndarray:
         """(B, 2) how far (m) hip -> ankle (hind) and shoulder -> wrist (fore) may stretch at the
@@ -931,6 +1003,7 @@ class WalkGenerator:
             k.SCAP_SWING: p["scapula_swing"], k.HEEL_PITCH: self.heel_pitch,
             k.PH_HL: p["phase_hind_l"], k.PH_HR: p["phase_hind_r"], k.PH_FL: p["phase_fore_l"],
             k.PH_FR: p["phase_fore_r"], k.LIM_H: self.reach_limit[:, 0], k.LIM_F: self.reach_limit[:, 1],
+            k.SOFT_H: self.soft[:, 0], k.SOFT_F: self.soft[:, 1],
         }
         for i in range(4):
             cols[k.RB0 + i] = rig.rest_bend[:, i]

@@ -255,3 +255,27 @@ def test_preview_in_place_motion_and_no_human(motions, tmp_path):
     p = save_preview(m, tmp_path / "dog.gif", fps=25, human=False)
     with Image.open(p) as im:
         assert im.n_frames == max(2, round(25 * m.period))
+
+
+@pytest.mark.parametrize("name", ["rat", "horse", "giraffe"])
+def test_filmstrip_labels_stay_in_their_band(name):
+    """Regression: a long flat animal (the rat, with its tail) got a label band under the
+    ground lower than its two lines of text, which spilled into the next row. Every pose's
+    labels must lie inside its row, and the labels of one row must not overlap."""
+    from zoomorph.plot.walk import plot_filmstrip
+
+    fig = plot_filmstrip(zm.walk(zm.animal(name), fps=30))
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    checked = 0
+    for ax in fig.axes:
+        box = ax.get_window_extent(r)
+        # the labels under the ground line (the scale bar's may stand above the row)
+        texts = [t.get_window_extent(r) for t in ax.texts if t.get_text() and t.get_position()[1] < 0]
+        checked += len(texts)
+        for t in texts:
+            assert t.y0 >= box.y0 - 0.5 and t.y1 <= box.y1 + 0.5, (name, t, box)
+        for i, a in enumerate(texts):
+            for b in texts[i + 1:]:
+                assert not a.overlaps(b), (name, a, b)
+    assert checked >= 16  # two labels per pose

@@ -510,6 +510,10 @@ def _contact_marks(ax: Any, P: np.ndarray, contacts: np.ndarray, size: float) ->
     return arts
 
 
+#: Height (inches) of the filmstrip's label band at least: two lines of 9 and 8 pt text.
+LABEL_BAND_IN = 0.46
+
+
 def plot_filmstrip(motion: Any, out: str | os.PathLike[str] | None = None, n: int = 8, *,
                    rows: int | None = None, width_in: float = 16.0, dpi: float = 110.0,
                    human: bool = True) -> Any:
@@ -544,7 +548,6 @@ def plot_filmstrip(motion: Any, out: str | os.PathLike[str] | None = None, n: in
     extra = human_w + (0.3 * gap if human_in_strip else 0.0)
     row_w = per_row * slot + extra
     x_left = ymax + gap / 2 + extra  # screen-left edge (x inverted: +y points left)
-    lab_h = 0.16 * zmax + 0.06 * length
     # row 0 holds the human (if any) and the scale bar; the others only the animal
     tops = [max(zmax * 1.2, HUMAN_HEIGHT * 1.04 if human_in_strip else 0.0)] + [zmax * 1.04] * (n_rows - 1)
     inset_w_in = 2.0 if (human and not human_in_strip) else 0.0
@@ -552,6 +555,9 @@ def plot_filmstrip(motion: Any, out: str | os.PathLike[str] | None = None, n: in
     row_gap_in = 0.15
     avail_w = width_in - 0.3 - inset_w_in
     scale = avail_w / row_w  # inches per metre
+    # The band under the ground holds two lines of text (9 + 8 pt): at least LABEL_BAND_IN
+    # high, whatever the animal's proportions (a long flat rat left them spilling over).
+    lab_h = max(0.16 * zmax + 0.06 * length, LABEL_BAND_IN / scale)
     rows_in = [(t + lab_h) * scale for t in tops]
     H = title_in + sum(rows_in) + row_gap_in * (n_rows - 1) + 0.15
     if inset_w_in:

@@ -47,8 +47,8 @@ SWING_REST, RB0, RB1, RB2, RB3, BS0, BS1, BS2, BS3 = range(9)
 TRI_H0, TRI_H1, TRI_F0, TRI_F1, REST_WRIST, SHOULDER_Y, WIDTH_H, WIDTH_F = range(9, 17)
 DUTY, STRIDE, CADENCE, SPEED, CENTRE_H, CENTRE_F, HEIGHT_H, HEIGHT_F = range(17, 25)
 HEAD_PITCH, SCAP_SWING, HEEL_PITCH, PH_HL, PH_HR, PH_FL, PH_FR, LIM_H, LIM_F = range(25, 34)
-SOFT_H, SOFT_F = 34, 35
-NSC = 36
+SOFT_H, SOFT_F, HP_COS, HP_SIN = range(34, 38)
+NSC = 38
 
 J = len(JOINTS)
 PARENTS = np.array(JOINT_PARENTS, np.int64)
@@ -136,6 +136,27 @@ def _mm(A, B):
 
 
 @_jit
+def _rx_cs(cs):
+    """_rx from the angle's (cosine, sine)."""
+    c, s = cs
+    return (1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
+
+
+@_jit
+def _pitch_cs(dy, dz, dz_target):
+    """generator._pitch_cs: (cos, sin) of _pitch_to_height's angle, no trigonometric calls."""
+    R = math.sqrt(dy * dy + dz * dz)
+    Rs = max(R, EPS)
+    s = min(max(dz_target / Rs, -1.0), 1.0)
+    c = math.sqrt(max(0.0, 1.0 - s * s))
+    if R > EPS:
+        cp, sp = dy / Rs, dz / Rs
+    else:
+        cp, sp = 1.0, 0.0
+    return (c * cp + s * sp, s * cp - c * sp)
+
+
+@_jit
 def _rx(a):
     c, s = math.cos(a), math.sin(a)
     return (1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
@@ -180,16 +201,6 @@ def _smooth(s):
     return s * s * (3 - 2 * s)
 
 
-@_jit
-def _pitch_to_height(dy, dz, dz_target):
-    R = math.hypot(dy, dz)
-    phi = math.atan2(dz, dy)
-    s = min(max(dz_target / max(R, EPS), -1.0), 1.0)
-    a = math.asin(s) - phi
-    return np.mod(a + np.pi, 2 * np.pi) - np.pi
-
-
-# =========================================================================== interpolation
 @_jit
 def _knot(x, K, u):
     """Interval k and local s of phase u for periodic knots x[:K] (as PeriodicPchip)."""
@@ -272,16 +283,14 @@ def _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc):
     nz = _cubic(nc[b, k], s)
     sac0, spine0, neck0, head0 = _v(rest[b], J_SACRUM), _v(rest[b], J_SPINE), _v(rest[b], J_NECK), _v(rest[b], J_HEAD)
     off_neck = _sub(neck0, sac0)
-    theta = _pitch_to_height(off_neck[1], off_neck[2], (neck0[2] - sac0[2]) + nz - pz)
-    R_tr = _rx(theta)
+    R_tr = _rx_cs(_pitch_cs(off_neck[1], off_neck[2], (neck0[2] - sac0[2]) + nz - pz))
     R_pe = _mm(R_tr, _ry(roll))
     sac = (sac0[0], sac0[1], sac0[2] + pz)
     spine = _add(sac, _mv(R_tr, _sub(spine0, sac0)))
     neck = _add(spine, _mv(R_tr, _sub(neck0, spine0)))
     cerv = _sub(head0, neck0)
-    theta_n = _pitch_to_height(cerv[1], cerv[2], head0[2] + hz - neck[2])
-    R_neck = _rx(theta_n)
-    R_head = _mm(R_neck, _rx(sc[b, HEAD_PITCH]))
+    R_neck = _rx_cs(_pitch_cs(cerv[1], cerv[2], head0[2] + hz - neck[2]))
+    R_head = _mm(R_neck, _rx_cs((sc[b, HP_COS], sc[b, HP_SIN])))
     k, s = _knot(sx[b, 0], 3, u)
     so_l = _cubic(scc[b, 0, k], s)
     k, s = _knot(sx[b, 1], 3, u)

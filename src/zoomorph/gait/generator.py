@@ -73,7 +73,12 @@ _BY_OFFSET = np.argsort(np.abs(_CANDIDATES), kind="stable")
 
 def _rx(a: np.ndarray) -> np.ndarray:
     """Pitch rotation matrices ``(..., 3, 3)`` about +x."""
-    c, s = np.cos(a), np.sin(a)
+    return _rx_cs(np.cos(a), np.sin(a))
+
+
+def _rx_cs(c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Pitch rotation matrices ``(..., 3, 3)`` about +x from the angle's cosine and sine."""
+    a = c
     z, o = np.zeros_like(a), np.ones_like(a)
     return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
 
@@ -239,6 +244,18 @@ def _bob_keys(c_a, c_b, d, up, down):
     roll = np.broadcast_to(np.array([1.0, 0.0, -1.0, 0.0]), x.shape)
     order = np.argsort(x, -1)
     return (np.take_along_axis(x, order, -1), np.take_along_axis(v, order, -1), np.take_along_axis(roll, order, -1))
+
+
+def _pitch_cs(offset: np.ndarray, dz_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cosine and sine of :func:`_pitch_to_height`'s angle a = asin(s) - phi, by the angle
+    difference formulas (no trigonometric calls): cos(phi) = dy / R, sin(phi) = dz / R."""
+    dy, dz = offset[..., 1], offset[..., 2]
+    R = np.sqrt(dy * dy + dz * dz)
+    Rs = np.maximum(R, 1e-12)
+    s = np.clip(dz_target / Rs, -1.0, 1.0)
+    c = np.sqrt(np.maximum(0.0, 1.0 - s * s))
+    cp, sp = np.where(R > 1e-12, dy / Rs, 1.0), np.where(R > 1e-12, dz / Rs, 0.0)
+    return c * cp + s * sp, s * cp - c * sp
 
 
 def _pitch_to_height(offset: np.ndarray, dz_target: np.ndarray) -> np.ndarray:
@@ -603,17 +620,17 @@ class WalkGenerator:
         rest = rig.rest
         sac0, spine0, neck0, head0 = (rest[:, JOINT[n]] for n in ("sacrum", "spine", "neck", "head"))
         off_neck = (neck0 - sac0)[:, None]  # (B, 1, 3)
-        theta = _pitch_to_height(off_neck, (neck0[:, 2] - sac0[:, 2])[:, None] + nz - pz)  # (B, N)
-        R_trunk = _rx(theta)  # (B, N, 3, 3)
+        cs = _pitch_cs(off_neck, (neck0[:, 2] - sac0[:, 2])[:, None] + nz - pz)  # (B, N) each
+        theta = np.arctan2(cs[1], cs[0])
+        R_trunk = _rx_cs(*cs)  # (B, N, 3, 3)
         R_pelvis = R_trunk @ _ry(roll)
         sac = sac0[:, None] + pz[..., None] * np.array([0.0, 0.0, 1.0])
         spine = sac + _mv(R_trunk, (spine0 - sac0)[:, None])
         neck = spine + _mv(R_trunk, (neck0 - spine0)[:, None])
         # Cervical pitch: bring the head to its target height (rest + offset).
         cerv = (head0 - neck0)[:, None]
-        theta_n = _pitch_to_height(cerv, head0[:, None, 2] + hz - neck[..., 2])
-        R_neck = _rx(theta_n)
-        R_head = R_neck @ _rx(np.broadcast_to(p["head_pitch"][:, None], theta_n.shape))
+        R_neck = _rx_cs(*_pitch_cs(cerv, head0[:, None, 2] + hz - neck[..., 2]))
+        R_head = R_neck @ _rx(p["head_pitch"])[:, None]
         # Scapulae: offsets along the thorax's vertical, per forelimb: (B, S, N).
         xs, vs = self.ks
         scap_off = self.ip_scap(np.broadcast_to(u[:, None], (self.B, 2) + u.shape[1:]))
@@ -1000,6 +1017,7 @@ class WalkGenerator:
             k.DUTY: p["duty_factor"], k.STRIDE: p["stride"], k.CADENCE: p["cadence"], k.SPEED: p["speed"],
             k.CENTRE_H: p["step_centre_hind"], k.CENTRE_F: p["step_centre_fore"],
             k.HEIGHT_H: p["step_height_hind"], k.HEIGHT_F: p["step_height_fore"], k.HEAD_PITCH: p["head_pitch"],
+            k.HP_COS: np.cos(p["head_pitch"]), k.HP_SIN: np.sin(p["head_pitch"]),
             k.SCAP_SWING: p["scapula_swing"], k.HEEL_PITCH: self.heel_pitch,
             k.PH_HL: p["phase_hind_l"], k.PH_HR: p["phase_hind_r"], k.PH_FL: p["phase_fore_l"],
             k.PH_FR: p["phase_fore_r"], k.LIM_H: self.reach_limit[:, 0], k.LIM_F: self.reach_limit[:, 1],

@@ -541,3 +541,46 @@ def test_non_utf8_file_is_a_clear_problem(tmp_path):
     f.write_bytes(b"\xff\xfe\x00not toml")
     with pytest.raises(ValidationError, match="not UTF-8"):
         zm.load_animal_file(f)
+
+
+# ------------------------------------------------------------------ batch screen
+@SETTINGS
+@given(name=st.sampled_from(zm.animal_names()),
+       edits=st.lists(st.tuples(st.sampled_from(LOCATIONS), st.integers(0, 2),
+                                st.sampled_from([0.0, 1e-4, -1e-4, 2e-3, -2e-3, 0.05, -0.05, 0.5, -0.5, 40.0])),
+                      max_size=3),
+       size=st.one_of(st.none(), st.tuples(st.integers(0, len(SIZED) - 1),
+                                           st.sampled_from([0.0, -0.01, 6.0, math.nan, 0.02]))),
+       mass=st.sampled_from([None, 0.0, -1.0, math.nan]),
+       nan=st.booleans())
+def test_the_batch_screen_flags_exactly_what_problems_skeleton_finds(name, edits, size, mass, nan):
+    """flag_skeletons (array rules over a batch, used by walk_batch) must agree with
+    problems_skeleton on every skeleton: a miss would let an invalid animal walk."""
+    from dataclasses import replace
+
+    from zoomorph.skeleton.validate import flag_skeletons
+
+    sk = zm.animal(name)
+    L, S = np.array(sk.locations), np.array(sk.sizes)
+    for loc, axis, dv in edits:
+        L[LOC[loc], axis] += dv
+    if nan:
+        L[LOC[edits[0][0]] if edits else 0, 0] = math.nan if len(edits) % 2 else L[0, 0]
+    if size is not None:
+        S[size[0]] = size[1]
+    bad = replace(sk, locations=L, sizes=S, mass_kg=sk.mass_kg if mass is None else mass)
+    good = zm.animal("horse")
+    flags = flag_skeletons([good, bad, good])
+    assert list(flags) == [False, bool(problems_skeleton(bad)), False]
+
+
+def test_walk_batch_names_the_invalid_animal():
+    from dataclasses import replace
+
+    from zoomorph.gait import walk_batch
+
+    horse = zm.animal("horse")
+    L = np.array(horse.locations)
+    L[LOC["knee"], 2] = L[LOC["hip"], 2] + 0.1
+    with pytest.raises(ValidationError, match=r"(?s)animal 1 \(horse\).*locations.knee"):
+        walk_batch([horse, replace(horse, locations=L), horse])

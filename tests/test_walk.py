@@ -388,3 +388,33 @@ def test_soft_reach_leaves_legs_that_never_stretch_alone():
         t = np.linspace(0, a.params[0].period, 120, endpoint=False)
         diff = np.abs(a.evaluate(t).positions - b.evaluate(t).positions).max()
         assert (diff < 1e-12) == same, (name, diff)
+
+
+# ------------------------------------------------------------------ batch parameters
+@pytest.mark.parametrize("kw", [{}, {"froude": 0.1}, {"speed": 0.5}, {"reference": "wolf"},
+                                {"reference": "rhino", "froude": 0.2}])
+def test_walk_params_batch_equals_walk_params_one_by_one(kw):
+    """The vectorised reference choice, transfer and speed change give exactly the
+    parameters of walk_params (library animals and random ones)."""
+    from dataclasses import astuple
+
+    from zoomorph.gait.api import walk_params_batch
+
+    space = zm.morphology_space()
+    sks = [s for s in zm.animals() if s.name != "rat"] + [space.sample(i) for i in range(60)]
+    if "speed" in kw:  # a fixed speed only suits animals large enough to walk at it
+        sks = [s for s in sks if s.hip_height > 0.3]
+    ps, refs, lams, taus = walk_params_batch(sks, **kw)
+    for sk, p, r, lam, tau in zip(sks, ps, refs, lams, taus):
+        q, r1, lam1, tau1 = walk_params(sk, **kw)
+        assert (r, float(lam), float(tau)) == (r1, lam1, tau1)
+        assert astuple(p) == astuple(q)
+
+
+def test_walk_params_batch_names_the_animal_a_speed_does_not_suit():
+    from zoomorph.gait.api import walk_params_batch
+
+    with pytest.raises(ZoomorphError, match=r"animal 1 \(rat\): speed 1 m/s is Froude"):
+        walk_params_batch([zm.animal("horse"), zm.animal("rat")], speed=1.0)
+    with pytest.raises(ZoomorphError, match=r"animal 0 \(rat\)"):
+        walk_batch([zm.animal("rat")], speed=1.0)

@@ -3,18 +3,22 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from zoomorph.errors import ZoomorphError
 from zoomorph.gait.generator import WalkGenerator
 from zoomorph.gait.params import WalkParams
-from zoomorph.gait.references import choose_reference, reference_walk
-from zoomorph.gait.similarity import at_speed, transfer
+from zoomorph.gait.params import ANGLE, G, LENGTH, NAME, PHASE, RATIO, SPEED, WALK_RATIO
+from zoomorph.gait.references import choose_reference, choose_references, reference_walk
+from zoomorph.gait.similarity import MIN_DUTY, STRIDE_EXPONENT, at_speed, transfer
 from zoomorph.motion import Motion, pose_from_result
 from zoomorph.skeleton.model import Skeleton
-from zoomorph.skeleton.validate import check_skeleton
+from zoomorph.skeleton.validate import check_skeleton, check_skeletons
+
+
+_FIELDS = fields(WalkParams)
 
 
 def frame_times(period: float, fps: float) -> tuple[np.ndarray, float]:
@@ -46,6 +50,75 @@ def walk_params(sk: Skeleton, *, speed: float | None = None, froude: float | Non
         p = p.replace(**overrides)
     p = p.replace(reference=ref_name).check()
     return p, ref_name, tr.lam, tr.tau
+
+
+def walk_params_batch(skeletons, *, speed: float | None = None, froude: float | None = None,
+                      reference: str | None = None, library=None
+                      ) -> tuple[list[WalkParams], list[str], np.ndarray, np.ndarray]:
+    """:func:`walk_params` for many animals at once: the same parameters (to rounding), with
+    the reference choice, the transfer and the speed change as array operations over the
+    animals (one stored walk at a time). Returns (params, references, lambdas (B,), taus (B,)).
+    An animal the asked speed does not suit gets :func:`walk_params`' own error."""
+    sks = list(skeletons)
+    refs = [reference] * len(sks) if reference else choose_references(sks, library)[0]
+    h = np.array([sk.hip_height for sk in sks], float)
+    out: list[WalkParams | None] = [None] * len(sks)
+    lams, taus = np.empty(len(sks)), np.empty(len(sks))
+    for name in dict.fromkeys(refs):
+        ref = reference_walk(name)
+        sel = np.array([i for i, r in enumerate(refs) if r == name])
+        hs = h[sel]
+
+        def fail(i: int) -> None:
+            """walk_params' own error for animal i (the vectorised checks found one)."""
+            try:
+                walk_params(sks[i], speed=speed, froude=froude, reference=name, library=library)
+            except ZoomorphError as err:
+                raise ZoomorphError(f"animal {i} ({sks[i].name}): {err}") from None
+            raise ZoomorphError(f"animal {i} ({sks[i].name}): no walk at the asked speed")
+
+        if not np.all(np.isfinite(hs) & (hs > 0)):
+            fail(int(sel[~(np.isfinite(hs) & (hs > 0))][0]))
+        lam = hs / ref.hip_height  # transfer(): lengths x lambda, times x tau
+        tau = np.sqrt(lam)
+        cols: dict[str, object] = {}
+        for f in _FIELDS:
+            kind, v = f.metadata["kind"], getattr(ref, f.name)
+            if v is None or kind in (ANGLE, RATIO, PHASE, NAME):
+                cols[f.name] = v
+            elif kind == LENGTH:
+                cols[f.name] = v * lam
+            elif kind == SPEED:
+                cols[f.name] = v * lam / tau
+            elif kind == WALK_RATIO:
+                cols[f.name] = v / (tau * lam)
+        cols["hip_height"] = hs
+        cols["step_width_hind"] = cols["step_width_fore"] = None
+        if speed is not None or froude is not None:  # at_speed()
+            v0, r0 = cols["speed"], cols["walk_ratio"]
+            f0 = np.sqrt(r0 * v0)
+            stride0, fr0 = v0 / f0, v0**2 / (G * hs)
+            if speed is not None and froude is not None:
+                raise ZoomorphError("give either a speed or a Froude number, not both")
+            v = np.sqrt(froude * G * hs) if froude is not None else np.full(len(sel), float(speed))
+            fr = v**2 / (G * hs)
+            # the power through libm, as at_speed does (numpy's own power can differ in the last bit)
+            stride = stride0 * np.array([math.pow(x, STRIDE_EXPONENT) for x in (fr / fr0).tolist()])
+            fq = v / stride
+            duty = 1.0 - ((1.0 - ref.duty_factor) * (1.0 / f0)) * fq
+            bad = ~(np.isfinite(v) & (v > 0) & (fr <= 1.0) & (duty >= MIN_DUTY))
+            if np.any(bad):
+                fail(int(sel[bad][0]))
+            cols["speed"], cols["walk_ratio"], cols["duty_factor"] = v, fq / stride, np.minimum(duty, 0.95)
+        cols["reference"] = name
+        arrays = {k: c for k, c in cols.items() if isinstance(c, np.ndarray)}
+        for j, i in enumerate(sel):
+            kw = dict(cols)
+            for k, c in arrays.items():
+                kw[k] = float(c[j])
+            out[i] = WalkParams(**kw).check()
+        lams[sel], taus[sel] = lam, tau
+    return out, list(refs), lams, taus  # type: ignore[return-value]
 
 
 def walk(sk: Skeleton, *, speed: float | None = None, froude: float | None = None, reference: str | None = None,
@@ -155,14 +228,10 @@ def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: fl
         raise ZoomorphError("walk_batch needs at least one skeleton")
     if not (math.isfinite(fps) and fps > 0):
         raise ZoomorphError(f"fps must be a number > 0, got {fps}")
-    for sk in sks:
-        check_skeleton(sk)
+    check_skeletons(sks)
     if params is None:
-        got = [walk_params(sk, speed=speed, froude=froude, reference=reference, library=library) for sk in sks]
-        ps = [g[0] for g in got]
-        refs = [g[1] for g in got]
-        lams = np.array([g[2] for g in got])
-        taus = np.array([g[3] for g in got])
+        ps, refs, lams, taus = walk_params_batch(sks, speed=speed, froude=froude, reference=reference,
+                                                 library=library)
     else:
         if speed is not None or froude is not None or reference is not None:
             raise ZoomorphError("give either params or speed / froude / reference, not both")

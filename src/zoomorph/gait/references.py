@@ -11,12 +11,15 @@ from __future__ import annotations
 import os
 from functools import lru_cache
 from pathlib import Path
+from typing import Sequence
+
+import numpy as np
 
 from zoomorph.errors import ZoomorphError
 from zoomorph.gait.params import WalkParams
 from zoomorph.skeleton.library import animal, animals, library_key, read_toml
 from zoomorph.skeleton.model import Skeleton
-from zoomorph.skeleton.morphology import MorphologySpace
+from zoomorph.skeleton.morphology import MorphologySpace, vector_from_skeleton
 
 WALKS_DIR = Path(__file__).with_name("walks")
 N_COMPONENTS = 5
@@ -81,3 +84,41 @@ def choose_reference(sk: Skeleton, library=None) -> tuple[str, float]:
         return "horse", float("nan")
     best, dist = space.nearest(sk, cands, N_COMPONENTS, exclude_self=False)
     return best.name, dist
+
+
+def choose_references(skeletons: Sequence[Skeleton], library=None) -> tuple[list[str], np.ndarray]:
+    """:func:`choose_reference` for many animals at once: the names and ``(B,)`` distances.
+
+    The distances to the stored walks' animals are computed for all animals in one array
+    operation (the same standardised PCA weights as one at a time)."""
+    sks = list(skeletons)
+    st = _stored()
+    names: list[str | None] = [None] * len(sks)
+    dist = np.full(len(sks), np.nan)
+    rest = []
+    for i, sk in enumerate(sks):
+        if sk.name in st:
+            try:
+                ref = animal(sk.name, library)
+            except ZoomorphError:
+                ref = None
+            if ref is not None and (ref.locations == sk.locations).all():
+                names[i], dist[i] = sk.name, 0.0
+                continue
+        rest.append(i)
+    if rest:
+        space = _space(library_key(library))
+        cands = [n for n in st if n in space.names]
+        if not cands:
+            for i in rest:
+                names[i] = "horse"
+        else:
+            idx = [space.names.index(n) for n in cands]
+            w = space.weights(vector_from_skeleton([sks[i] for i in rest]), N_COMPONENTS)  # (R, 5)
+            wc = space.weights(space.vectors[idx], N_COMPONENTS)  # (C, 5)
+            d = np.linalg.norm(w[:, None, :] - wc[None, :, :], axis=-1)  # (R, C)
+            best = np.argmin(d, axis=1)
+            for r, i in enumerate(rest):
+                names[i] = space.templates[idx[best[r]]].name
+                dist[i] = d[r, best[r]]
+    return names, dist  # type: ignore[return-value]

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -129,6 +129,54 @@ def problems_skeleton(sk: Skeleton) -> list[Problem]:
         if not z(n) > 0:
             P.append(Problem(f"locations.{n}", z(n), "z must be > 0 (above the ground)"))
     return P
+
+
+_MID_IDX = np.array([LOC[n] for n in MIDLINE])
+_LIMB_IDX = np.array([LOC[n] for n in LIMB])
+_CHAIN_UP = np.array([LOC[u] for c in (FORELIMB, HINDLIMB) for u in c[:-1]])
+_CHAIN_LO = np.array([LOC[lo] for c in (FORELIMB, HINDLIMB) for lo in c[1:]])
+_CHAIN_LAST = np.array([lo in ("fingertip", "toe_tip") for c in (FORELIMB, HINDLIMB) for lo in c[1:]])
+_SPINE_ORDER = np.array([LOC[n] for n in ("head", "neck", "spine", "sacrum", "tail")])
+_TIPS = np.array([LOC["toe_tip"], LOC["fingertip"]])
+_ABOVE = np.array([LOC[n] for n in LOCATIONS if n not in ("toe_tip", "fingertip")])
+
+
+def flag_skeletons(skeletons: Sequence[Skeleton]) -> np.ndarray:
+    """``(B,)`` True for each skeleton that :func:`problems_skeleton` would find a problem in:
+    the same rules as array operations over all animals at once (a batch of valid animals
+    costs a few array ops, not one rule set per animal)."""
+    sks = list(skeletons)
+    if not sks:
+        return np.zeros(0, bool)
+    L = np.stack([sk.locations for sk in sks])  # (B, 21, 3)
+    S = np.stack([sk.sizes for sk in sks])  # (B, 19)
+    mass = np.array([sk.mass_kg for sk in sks], float)
+    bad = np.array([sk.foot_posture not in FOOT_POSTURES for sk in sks])
+    with np.errstate(invalid="ignore"):
+        finite = np.isfinite(L).all(axis=(1, 2))
+        bad |= ~finite | (np.abs(L).max(axis=2) > MAX_COORD).any(axis=1)
+        bad |= (~np.isfinite(S) | (S <= 0) | (S > 5.0)).any(axis=1)
+        bad |= ~(np.isfinite(mass) & (mass > 0))
+        lengths = np.linalg.norm(L[:, _BONE_A] - L[:, _BONE_B], axis=-1)
+        geo = (lengths < MIN_BONE).any(axis=1)
+        geo |= (np.abs(L[:, _TIPS, 2]) > GROUND_TOL).any(axis=1)
+        geo |= np.abs(L[:, LOC["hip"], 1]) > GROUND_TOL
+        geo |= (np.abs(L[:, _MID_IDX, 0]) > GROUND_TOL).any(axis=1)
+        geo |= (L[:, _LIMB_IDX, 0] >= 0).any(axis=1)
+        zu, zl = L[:, _CHAIN_UP, 2], L[:, _CHAIN_LO, 2]
+        geo |= ~np.where(_CHAIN_LAST, zu >= zl, zu > zl).all(axis=1)
+        geo |= ~(L[:, _SPINE_ORDER[:-1], 1] > L[:, _SPINE_ORDER[1:], 1]).all(axis=1)
+        geo |= ~(L[:, LOC["sternum_start"], 1] > L[:, LOC["sternum_end"], 1])
+        geo |= ~(L[:, _ABOVE, 2] > 0).all(axis=1)
+    return bad | (finite & geo)
+
+
+def check_skeletons(skeletons: Sequence[Skeleton]) -> None:
+    """:func:`check_skeleton` for many animals (screened by :func:`flag_skeletons`): the
+    first invalid one raises its full problem list, its index and name in the source."""
+    sks = list(skeletons)
+    for i in np.nonzero(flag_skeletons(sks))[0]:
+        check_skeleton(sks[i], f"animal {i} ({sks[i].name})")
 
 
 def check_skeleton(sk: Skeleton, source: str | None = None) -> Skeleton:

@@ -23,6 +23,7 @@ import numpy as np
 
 import zoomorph as zm
 from zoomorph.gait import walk_batch, walk_params
+from zoomorph.gait.api import walk_params_batch
 from zoomorph.gait.generator import WalkGenerator
 from zoomorph.gait.ik import two_bone_ik
 
@@ -77,9 +78,14 @@ def bench_batch(n, repeat=3):
     print(f"    before that, walk_params (reference choice, transfer, speed) for the {n} animals: "
           f"{t_params * 1e3:.0f} ms ({n / t_params:,.0f} animals/s, one Python call each)")
     t0 = time.perf_counter()
+    walk_params_batch(sks)
+    t_pb = time.perf_counter() - t0
+    print(f"    walk_params_batch (the same parameters, vectorised over the animals; used by walk_batch): "
+          f"{t_pb * 1e3:.0f} ms ({n / t_pb:,.0f} animals/s)")
+    t0 = time.perf_counter()
     walk_batch(sks, fps=60)
     dt = time.perf_counter() - t0
-    print(f"    walk_batch end to end (checks, walk_params, generator, poses): {dt:.3f} s, "
+    print(f"    walk_batch end to end (checks, walk_params_batch, generator, poses): {dt:.3f} s, "
           f"{n / dt:,.0f} animal-cycles/s")
 
 

@@ -236,3 +236,13 @@ def test_export_bytes_when_the_exporter_is_installed(session):
     assert name.endswith(".bvh") and data.startswith(b"HIERARCHY")
     with pytest.raises(dz.EditRejected):
         session.export_bytes("exe")
+
+
+def test_studio_motions_say_how_the_body_was_carried(tmp_path):
+    """The studio's motions carry the generator's notes (shown under the numbers), the same
+    as zm.walk's: the bear's pelvis is carried lower so its hind feet reach."""
+    s = dz.Session("brown_bear", designs=tmp_path)
+    ref = zm.walk(zm.animal("brown_bear"), fps=dz.FPS, travel=False)
+    assert ref.notes and any("pelvis carried" in n for n in ref.notes)
+    assert s.motion.notes == ref.notes
+    assert dz.Session("horse", designs=tmp_path).motion.notes == zm.walk(zm.animal("horse")).notes

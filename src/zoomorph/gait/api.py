@@ -142,11 +142,11 @@ def walk(sk: Skeleton, *, speed: float | None = None, froude: float | None = Non
     p = gen.params[0]  # pelvis / neck carried lower if a leg could not reach (generator notes)
     t, eff = frame_times(p.period, fps)
     pose = pose_from_result(gen.evaluate(t), 0)
-    return Motion(sk, p, ref, lam, tau, eff, travel, pose, gen, _notes(gen, 0))
+    return Motion(sk, p, ref, lam, tau, eff, travel, pose, gen, walk_notes(gen, 0))
 
 
-def _notes(gen: WalkGenerator, b: int) -> tuple[str, ...]:
-    """What the generator changed for animal b, in words."""
+def walk_notes(gen: WalkGenerator, b: int) -> tuple[str, ...]:
+    """What the generator changed for animal b (body carriage), in words (``Motion.notes``)."""
     notes = []
     drop = gen.lowered[b]
     if drop[0] > 0:
@@ -202,7 +202,7 @@ class Batch:
         n = self.result.times.shape[1]
         one = _OneAnimal(self.skeletons[b], p, self.travel)
         return Motion(self.skeletons[b], p, self.references[b], float(self.lams[b]), float(self.taus[b]),
-                      n / p.period, self.travel, pose_from_result(self.result, b), one, _notes(self.generator, b))
+                      n / p.period, self.travel, pose_from_result(self.result, b), one, walk_notes(self.generator, b))
 
     def motions(self) -> list[Motion]:
         """Every animal as a :class:`Motion`."""

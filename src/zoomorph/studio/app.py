@@ -9,6 +9,7 @@ animation thread poses every tab's skinned mesh about 30 times a second.
 from __future__ import annotations
 
 import contextlib
+import html
 import io
 import math
 import threading
@@ -574,10 +575,13 @@ class Tab:
         body = "".join(f'<tr><td style="padding:1px 8px 1px 0;color:#4a5563">{a}</td>'
                        f'<td style="text-align:right;font-variant-numeric:tabular-nums">{b}</td></tr>' for a, b in rows)
         lat = "" if math.isnan(self.last_latency_ms) else f" · last edit {self.last_latency_ms:.0f} ms"
+        # What the generator changed to fit this animal (pelvis / neck lower, head higher).
+        notes = "".join(f'<div style="color:#6b4e16;font-size:0.85em;margin-top:2px">{html.escape(n)}</div>'
+                        for n in s.motion.notes)
         self.numbers.content = (
             f'<div style="font-size:0.85em"><div style="font-weight:600;margin-bottom:2px">'
             f'{s.skeleton.name} · {p.period:.3f} s per stride</div>'
-            f'<table style="width:100%;border-collapse:collapse">{body}</table>'
+            f'<table style="width:100%;border-collapse:collapse">{body}</table>{notes}'
             f'<div style="color:#7a8591;font-size:0.85em;margin-top:2px">mesh: {getattr(self, "mesh_source", "")}{lat}</div></div>')
 
     # ---------------------------------------------------------------- figures and quality (background)

@@ -42,7 +42,7 @@ import tomli_w
 
 from zoomorph._atomic import atomic_write_text
 from zoomorph.errors import Problem, ValidationError, ZoomorphError
-from zoomorph.gait.api import frame_times, walk_params
+from zoomorph.gait.api import frame_times, walk_notes, walk_params
 from zoomorph.gait.generator import WalkGenerator
 from zoomorph.gait.params import ANGLE, LENGTH, NAME, SPEED, WALK_RATIO, WalkParams, field_specs
 from zoomorph.gait.references import choose_reference, reference_names
@@ -229,7 +229,8 @@ def design_motion(d: Design, library=None, fps: float = FPS) -> Motion:
     gen = WalkGenerator([d.skeleton], [p], travel=False)
     p = gen.params[0]  # as carried (pelvis / neck lower where the legs need it)
     t, eff = frame_times(p.period, fps)
-    return Motion(d.skeleton, p, ref, lam, tau, eff, False, pose_from_result(gen.evaluate(t), 0), gen)
+    return Motion(d.skeleton, p, ref, lam, tau, eff, False, pose_from_result(gen.evaluate(t), 0), gen,
+                  walk_notes(gen, 0))
 
 
 @lru_cache(maxsize=8)

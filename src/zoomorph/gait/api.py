@@ -10,9 +10,9 @@ import numpy as np
 from zoomorph.errors import ZoomorphError
 from zoomorph.gait.generator import WalkGenerator
 from zoomorph.gait.params import WalkParams
-from zoomorph.gait.params import ANGLE, G, LENGTH, NAME, PHASE, RATIO, SPEED, WALK_RATIO
+from zoomorph.gait.params import G
 from zoomorph.gait.references import choose_reference, choose_references, reference_walk
-from zoomorph.gait.similarity import MIN_DUTY, STRIDE_EXPONENT, at_speed, transfer
+from zoomorph.gait.similarity import MIN_DUTY, at_speed, scaled_fields, speed_change, transfer
 from zoomorph.motion import Motion, pose_from_result
 from zoomorph.skeleton.model import Skeleton
 from zoomorph.skeleton.validate import check_skeleton, check_skeletons
@@ -81,35 +81,19 @@ def walk_params_batch(skeletons, *, speed: float | None = None, froude: float | 
             fail(int(sel[~(np.isfinite(hs) & (hs > 0))][0]))
         lam = hs / ref.hip_height  # transfer(): lengths x lambda, times x tau
         tau = np.sqrt(lam)
-        cols: dict[str, object] = {}
-        for f in _FIELDS:
-            kind, v = f.metadata["kind"], getattr(ref, f.name)
-            if v is None or kind in (ANGLE, RATIO, PHASE, NAME):
-                cols[f.name] = v
-            elif kind == LENGTH:
-                cols[f.name] = v * lam
-            elif kind == SPEED:
-                cols[f.name] = v * lam / tau
-            elif kind == WALK_RATIO:
-                cols[f.name] = v / (tau * lam)
+        cols: dict[str, object] = {f.name: getattr(ref, f.name) for f in _FIELDS}
+        cols.update(scaled_fields(ref, lam, tau))
         cols["hip_height"] = hs
         cols["step_width_hind"] = cols["step_width_fore"] = None
         if speed is not None or froude is not None:  # at_speed()
-            v0, r0 = cols["speed"], cols["walk_ratio"]
-            f0 = np.sqrt(r0 * v0)
-            stride0, fr0 = v0 / f0, v0**2 / (G * hs)
             if speed is not None and froude is not None:
                 raise ZoomorphError("give either a speed or a Froude number, not both")
             v = np.sqrt(froude * G * hs) if froude is not None else np.full(len(sel), float(speed))
-            fr = v**2 / (G * hs)
-            # the power through libm, as at_speed does (numpy's own power can differ in the last bit)
-            stride = stride0 * np.array([math.pow(x, STRIDE_EXPONENT) for x in (fr / fr0).tolist()])
-            fq = v / stride
-            duty = 1.0 - ((1.0 - ref.duty_factor) * (1.0 / f0)) * fq
+            fr, duty, ratio = speed_change(cols["speed"], cols["walk_ratio"], ref.duty_factor, hs, v)
             bad = ~(np.isfinite(v) & (v > 0) & (fr <= 1.0) & (duty >= MIN_DUTY))
             if np.any(bad):
                 fail(int(sel[bad][0]))
-            cols["speed"], cols["walk_ratio"], cols["duty_factor"] = v, fq / stride, np.minimum(duty, 0.95)
+            cols["speed"], cols["walk_ratio"], cols["duty_factor"] = v, ratio, np.minimum(duty, 0.95)
         cols["reference"] = name
         arrays = {k: c for k, c in cols.items() if isinstance(c, np.ndarray)}
         for j, i in enumerate(sel):

@@ -65,19 +65,25 @@ def _space(key: tuple) -> MorphologySpace:
     return MorphologySpace.fit(animals([d for d, _ in key[:-1]] or None))
 
 
+def _has_own_walk(sk: Skeleton, stored: dict, library) -> bool:
+    """``sk`` is a library animal with a stored walk, unchanged (its own walk applies)."""
+    if sk.name not in stored:
+        return False
+    try:
+        ref = animal(sk.name, library)
+    except ZoomorphError:
+        return False
+    return bool((ref.locations == sk.locations).all())
+
+
 def choose_reference(sk: Skeleton, library=None) -> tuple[str, float]:
     """Nearest animal with a stored walk (first 5 PCA components) and its distance.
 
     An animal that has its own stored walk uses it (distance 0).
     """
     st = _stored()
-    if sk.name in st:
-        try:
-            ref = animal(sk.name, library)
-        except ZoomorphError:
-            ref = None
-        if ref is not None and (ref.locations == sk.locations).all():
-            return sk.name, 0.0
+    if _has_own_walk(sk, st, library):
+        return sk.name, 0.0
     space = _space(library_key(library))  # user folders and ZOOMORPH_LIBRARY included
     cands = [n for n in st if n in space.names]
     if not cands:
@@ -97,15 +103,10 @@ def choose_references(skeletons: Sequence[Skeleton], library=None) -> tuple[list
     dist = np.full(len(sks), np.nan)
     rest = []
     for i, sk in enumerate(sks):
-        if sk.name in st:
-            try:
-                ref = animal(sk.name, library)
-            except ZoomorphError:
-                ref = None
-            if ref is not None and (ref.locations == sk.locations).all():
-                names[i], dist[i] = sk.name, 0.0
-                continue
-        rest.append(i)
+        if _has_own_walk(sk, st, library):
+            names[i], dist[i] = sk.name, 0.0
+        else:
+            rest.append(i)
     if rest:
         space = _space(library_key(library))
         cands = [n for n in st if n in space.names]

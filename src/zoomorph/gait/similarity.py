@@ -24,6 +24,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
+import numpy as np
+
 from zoomorph.errors import ZoomorphError
 from zoomorph.gait.params import ANGLE, G, LENGTH, NAME, PHASE, RATIO, SPEED, WALK_RATIO, WalkParams
 
@@ -45,12 +47,9 @@ class Transfer:
     speed_changed: bool
 
 
-def transfer(ref: WalkParams, hip_height: float, name: str | None = None) -> tuple[WalkParams, Transfer]:
-    """Rescale a reference walk to an animal of hip height ``hip_height`` (report III-C)."""
-    if not (math.isfinite(hip_height) and hip_height > 0):
-        raise ZoomorphError(f"hip height must be > 0 m, got {hip_height}")
-    lam = hip_height / ref.hip_height
-    tau = math.sqrt(lam)
+def scaled_fields(ref: WalkParams, lam, tau) -> dict:
+    """The fields of ``ref`` that dynamic similarity rescales (lengths x lambda, speeds x
+    lambda / tau, the walk ratio / (tau lambda)); lam, tau floats or arrays (a batch)."""
     kw = {}
     for f in fields(WalkParams):
         kind = f.metadata["kind"]
@@ -63,6 +62,34 @@ def transfer(ref: WalkParams, hip_height: float, name: str | None = None) -> tup
             kw[f.name] = v * lam / tau
         elif kind == WALK_RATIO:
             kw[f.name] = v / (tau * lam)
+    return kw
+
+
+def speed_change(v0, r0, duty0, hip_height, speed):
+    """The walk of speed v0, walk ratio r0 and duty factor duty0 moved to ``speed`` (see the
+    module docstring): (Froude number, duty factor before the 0.95 cap, walk ratio). Floats
+    or arrays (a batch); the power goes through libm either way, so both agree to the bit."""
+    f0 = np.sqrt(r0 * v0)  # cadence
+    fr0 = v0**2 / (G * hip_height)
+    fr = speed**2 / (G * hip_height)
+    ratio = fr / fr0
+    if np.ndim(ratio):
+        grow = np.array([math.pow(x, STRIDE_EXPONENT) for x in np.ravel(ratio).tolist()]).reshape(np.shape(ratio))
+    else:
+        grow = math.pow(float(ratio), STRIDE_EXPONENT)
+    stride = (v0 / f0) * grow
+    f = speed / stride
+    duty = 1.0 - ((1.0 - duty0) * (1.0 / f0)) * f
+    return fr, duty, f / stride
+
+
+def transfer(ref: WalkParams, hip_height: float, name: str | None = None) -> tuple[WalkParams, Transfer]:
+    """Rescale a reference walk to an animal of hip height ``hip_height`` (report III-C)."""
+    if not (math.isfinite(hip_height) and hip_height > 0):
+        raise ZoomorphError(f"hip height must be > 0 m, got {hip_height}")
+    lam = hip_height / ref.hip_height
+    tau = math.sqrt(lam)
+    kw = scaled_fields(ref, lam, tau)
     kw["hip_height"] = hip_height
     # Step widths come from the target's own rig (FACTS.md), never from the reference.
     kw["step_width_hind"] = None
@@ -84,18 +111,15 @@ def at_speed(p: WalkParams, speed: float | None = None, froude: float | None = N
     assert speed is not None
     if not (math.isfinite(speed) and speed > 0):
         raise ZoomorphError(f"--speed must be a number > 0 m/s, got {speed}")
-    fr = speed**2 / (G * p.hip_height)
+    fr, duty, walk_ratio = speed_change(p.speed, p.walk_ratio, p.duty_factor, p.hip_height, speed)
+    fr, duty, walk_ratio = float(fr), float(duty), float(walk_ratio)
     if fr > 1.0:
         raise ZoomorphError(
             f"speed {speed:.3g} m/s is Froude {fr:.3g} for hip height {p.hip_height:.3g} m: too fast to walk "
             f"(walks stay below Froude ~0.8; the fastest walk for this animal is about "
             f"{math.sqrt(0.8 * G * p.hip_height):.3g} m/s)")
-    stride = p.stride * (fr / p.froude) ** STRIDE_EXPONENT
-    f = speed / stride
-    t_swing = (1.0 - p.duty_factor) * p.period
-    duty = 1.0 - t_swing * f
     if duty < MIN_DUTY:
         raise ZoomorphError(
             f"at {speed:.3g} m/s (Froude {fr:.3g}) the duty factor would fall to {duty:.2f}: below {MIN_DUTY} "
             "this animal would trot, not walk; ask for a lower speed")
-    return replace(p, speed=speed, walk_ratio=f / stride, duty_factor=min(duty, 0.95))
+    return replace(p, speed=speed, walk_ratio=walk_ratio, duty_factor=min(duty, 0.95))

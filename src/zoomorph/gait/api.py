@@ -9,8 +9,7 @@ import numpy as np
 
 from zoomorph.errors import ZoomorphError
 from zoomorph.gait.generator import WalkGenerator
-from zoomorph.gait.params import WalkParams
-from zoomorph.gait.params import G
+from zoomorph.gait.params import G, WalkParams
 from zoomorph.gait.references import choose_reference, choose_references, reference_walk
 from zoomorph.gait.similarity import MIN_DUTY, at_speed, scaled_fields, speed_change, transfer
 from zoomorph.motion import Motion, pose_from_result
@@ -55,10 +54,13 @@ def walk_params(sk: Skeleton, *, speed: float | None = None, froude: float | Non
 def walk_params_batch(skeletons, *, speed: float | None = None, froude: float | None = None,
                       reference: str | None = None, library=None
                       ) -> tuple[list[WalkParams], list[str], np.ndarray, np.ndarray]:
-    """:func:`walk_params` for many animals at once: the same parameters (to rounding), with
+    """:func:`walk_params` for many animals at once: the same parameters (bit for bit), with
     the reference choice, the transfer and the speed change as array operations over the
     animals (one stored walk at a time). Returns (params, references, lambdas (B,), taus (B,)).
-    An animal the asked speed does not suit gets :func:`walk_params`' own error."""
+    An animal the asked speed does not suit gets :func:`walk_params`' own error, prefixed
+    with its index and name."""
+    if speed is not None and froude is not None:
+        raise ZoomorphError("give either a speed or a Froude number, not both")
     sks = list(skeletons)
     refs = [reference] * len(sks) if reference else choose_references(sks, library)[0]
     h = np.array([sk.hip_height for sk in sks], float)
@@ -86,8 +88,6 @@ def walk_params_batch(skeletons, *, speed: float | None = None, froude: float | 
         cols["hip_height"] = hs
         cols["step_width_hind"] = cols["step_width_fore"] = None
         if speed is not None or froude is not None:  # at_speed()
-            if speed is not None and froude is not None:
-                raise ZoomorphError("give either a speed or a Froude number, not both")
             v = np.sqrt(froude * G * hs) if froude is not None else np.full(len(sel), float(speed))
             fr, duty, ratio = speed_change(cols["speed"], cols["walk_ratio"], ref.duty_factor, hs, v)
             bad = ~(np.isfinite(v) & (v > 0) & (fr <= 1.0) & (duty >= MIN_DUTY))

@@ -24,6 +24,7 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-net
         "--disable-component-update", "--disable-sync", "--no-first-run", "--use-angle=swiftshader",
         "--enable-unsafe-swiftshader"]
 VIEWPORT = {"width": 1600, "height": 950}
+PAGE_TIMEOUT_MS = 90_000
 
 
 def _free_port() -> int:
@@ -76,6 +77,10 @@ def browser():
 def _open(browser, server):
     ctx = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
     page = ctx.new_page()
+    # Software WebGL on a loaded 2-core machine can keep the page busy for tens of seconds
+    # after an edit (new mesh, new figures): wait longer than Playwright's 30 s default
+    # before calling an element gone (CI saw a slider row missing for 30 s once).
+    page.set_default_timeout(PAGE_TIMEOUT_MS)
     page.goto(server["url"])
     page.get_by_text("hip z", exact=True).wait_for(timeout=60_000)
     # The software-WebGL notice of viser covers part of the view: close it when shown.

@@ -144,7 +144,7 @@ def _rx_cs(cs):
 
 @_jit
 def _pitch_cs(dy, dz, dz_target):
-    """generator._pitch_cs: (cos, sin) of _pitch_to_height's angle, no trigonometric calls."""
+    """generator._pitch_cs: (cos, sin) of the trunk / neck pitch, no trigonometric calls."""
     R = math.sqrt(dy * dy + dz * dz)
     Rs = max(R, EPS)
     s = min(max(dz_target / Rs, -1.0), 1.0)

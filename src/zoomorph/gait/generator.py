@@ -78,8 +78,7 @@ def _rx(a: np.ndarray) -> np.ndarray:
 
 def _rx_cs(c: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Pitch rotation matrices ``(..., 3, 3)`` about +x from the angle's cosine and sine."""
-    a = c
-    z, o = np.zeros_like(a), np.ones_like(a)
+    z, o = np.zeros_like(c), np.ones_like(c)
     return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
 
 
@@ -247,8 +246,10 @@ def _bob_keys(c_a, c_b, d, up, down):
 
 
 def _pitch_cs(offset: np.ndarray, dz_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cosine and sine of :func:`_pitch_to_height`'s angle a = asin(s) - phi, by the angle
-    difference formulas (no trigonometric calls): cos(phi) = dy / R, sin(phi) = dz / R."""
+    """Cosine and sine of the pitch a (about +x) that brings a rest offset (..., 3) to a
+    vertical offset ``dz_target``: rotating (dy, dz) by a gives z' = R sin(a + phi), so
+    a = asin(s) - phi with s = dz_target / R; by the angle difference formulas (no
+    trigonometric calls), with cos(phi) = dy / R, sin(phi) = dz / R."""
     dy, dz = offset[..., 1], offset[..., 2]
     R = np.sqrt(dy * dy + dz * dz)
     Rs = np.maximum(R, 1e-12)
@@ -256,19 +257,6 @@ def _pitch_cs(offset: np.ndarray, dz_target: np.ndarray) -> tuple[np.ndarray, np
     c = np.sqrt(np.maximum(0.0, 1.0 - s * s))
     cp, sp = np.where(R > 1e-12, dy / Rs, 1.0), np.where(R > 1e-12, dz / Rs, 0.0)
     return c * cp + s * sp, s * cp - c * sp
-
-
-def _pitch_to_height(offset: np.ndarray, dz_target: np.ndarray) -> np.ndarray:
-    """Pitch (about +x) that brings a rest offset (..., 3) to a vertical offset ``dz_target``.
-
-    Rotating (dy, dz) by a: z' = dy sin a + dz cos a = R sin(a + phi).
-    """
-    dy, dz = offset[..., 1], offset[..., 2]
-    R = np.hypot(dy, dz)
-    phi = np.arctan2(dz, dy)
-    s = np.clip(dz_target / np.maximum(R, 1e-12), -1.0, 1.0)
-    a = np.arcsin(s) - phi
-    return (a + np.pi) % (2 * np.pi) - np.pi
 
 
 # =========================================================================== limb chains

@@ -19,6 +19,15 @@ def pytest_configure(config: pytest.Config) -> None:
         "markers", "blender: imports files with Blender 5.0 from .venv-blender (tests/readers.blender_run)")
 
 
+@pytest.hookimpl(wrapper=True, tryfirst=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
+    """Keep each phase's report on the test item (``item.rep_call``), so fixtures can tell
+    in their teardown that the test failed (the studio e2e tests then dump diagnostics)."""
+    rep = yield
+    setattr(item, f"rep_{rep.when}", rep)
+    return rep
+
+
 @pytest.fixture
 def artifacts_dir() -> Path:
     """tests/artifacts/ (gitignored), created on demand: screenshots, GIFs, reports to look at."""

@@ -25,6 +25,8 @@ ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-net
         "--enable-unsafe-swiftshader"]
 VIEWPORT = {"width": 1600, "height": 950}
 PAGE_TIMEOUT_MS = 90_000
+_PAGES: list = []  # pages opened by the running test (diagnostics on failure)
+_SERVER_LOG: list[Path] = []
 
 
 def _free_port() -> int:
@@ -53,6 +55,7 @@ def server(tmp_path_factory):
     else:
         proc.kill()
         raise RuntimeError(f"studio server did not start: {log.read_text()}")
+    _SERVER_LOG[:] = [log]
     yield {"url": url, "designs": designs, "proc": proc, "log": log}
     proc.send_signal(signal.SIGINT)
     try:
@@ -74,9 +77,59 @@ def browser():
         b.close()
 
 
+def _diagnostics(page=None) -> str:
+    """What a failing e2e test saw: per page the last browser console lines (viser logs
+    its websocket connects and disconnects there) and the start of the page text, then
+    the end of the server log (tabs opened and closed, tracebacks)."""
+    out = []
+    for i, p in enumerate([page] if page is not None else _PAGES):
+        lines = getattr(p, "zm_console", [])
+        out.append(f"--- page {i}: last console lines ({len(lines)} in all)")
+        out += [f"    {t}" for t in lines[-15:]]
+        try:
+            text = p.inner_text("body", timeout=5000)
+            out.append("--- page text (start): " + " | ".join(t.strip() for t in text.splitlines() if t.strip())[:1500])
+        except Exception as err:  # a closed or crashed page
+            out.append(f"--- page text unavailable: {err}")
+    if _SERVER_LOG and _SERVER_LOG[0].exists():
+        out.append("--- server log (end)")
+        out += [f"    {t}" for t in _SERVER_LOG[0].read_text(errors="replace").splitlines()[-30:]]
+    return "\n".join(out)
+
+
+@pytest.fixture(autouse=True)
+def _dump_on_failure(request, artifacts_dir):
+    """After a failed test: a screenshot of each of its pages in tests/artifacts and the
+    diagnostics on stderr (shown in pytest's failure report). A test whose pages raised an
+    uncaught JavaScript error fails (as an error in teardown) even if its checks passed."""
+    _PAGES.clear()
+    yield
+    rep = getattr(request.node, "rep_call", None)
+    errors = [e for p in _PAGES for e in getattr(p, "zm_errors", [])]
+    if rep is not None and rep.passed and errors:
+        print(_diagnostics(), file=sys.stderr)
+        _PAGES.clear()
+        pytest.fail(f"uncaught errors in the studio page: {errors}")
+    if rep is not None and rep.failed:
+        for i, p in enumerate(_PAGES):
+            try:
+                p.screenshot(path=str(artifacts_dir / f"studio_failed_{request.node.name}_{i}.png"), timeout=10_000)
+            except Exception:
+                pass
+        print(_diagnostics(), file=sys.stderr)
+    _PAGES.clear()
+
+
 def _open(browser, server):
     ctx = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
     page = ctx.new_page()
+    page.zm_console = []
+    page.on("console", lambda m: page.zm_console.append(f"{time.strftime('%H:%M:%S')} {m.type}: {m.text[:300]}"))
+    page.on("crash", lambda *_: page.zm_console.append(f"{time.strftime('%H:%M:%S')} PAGE CRASHED"))
+    page.zm_errors = []  # uncaught exceptions in the page (checked after every test)
+    page.on("pageerror", lambda e: (page.zm_errors.append(str(e)[:300]),
+                                    page.zm_console.append(f"{time.strftime('%H:%M:%S')} PAGE ERROR: {str(e)[:300]}")))
+    _PAGES.append(page)
     # Software WebGL on a loaded 2-core machine can keep the page busy for tens of seconds
     # after an edit (new mesh, new figures): wait longer than Playwright's 30 s default
     # before calling an element gone (CI saw a slider row missing for 30 s once).
@@ -194,20 +247,20 @@ def _wait_value(page, label: str, target: float, tol: float = 1e-3, timeout: flo
 
 
 def _wait_hip_height(page, z: float, timeout: float = 60.0) -> None:
-    """Wait until the page reports the new hip height (server side regenerated the walk);
-    compares numbers, not text, so display rounding cannot make it flaky."""
-    import re
-
+    """Wait until the page reports the new hip height (server side regenerated the walk):
+    the walk numbers panel ("hip height l 1.548 m", always shown) or the animal tab's
+    source line ("hip height 1.548 m"). Compares numbers, not text, so display rounding
+    cannot make it flaky."""
     t0 = time.time()
     seen = None
     while time.time() - t0 < timeout:
         text = page.inner_text("body")
-        vals = [float(v) for v in re.findall(r"hip height\s+([0-9]+\.[0-9]+)", text)]
+        vals = [float(v) for v in re.findall(r"hip height(?: l)?\s+([0-9]+\.[0-9]+)", text)]
         if any(abs(v - z) <= 2e-3 for v in vals):
             return
         seen = vals
         time.sleep(0.3)
-    raise AssertionError(f"page never showed hip height {z:.4f} (saw {seen})")
+    raise AssertionError(f"page never showed hip height {z:.4f} (saw {seen})\n{_diagnostics(page)}")
 
 
 def test_page_loads_and_the_animal_is_drawn(browser, server, artifacts_dir):

@@ -111,13 +111,25 @@ class Tab:
         sk = self.session.skeleton
         m = skinned_mesh(sk)
         rest = sk.joint_positions
+        rest_wxyz = np.tile([1.0, 0.0, 0.0, 0.0], (len(JOINTS), 1))
         with self.scene_lock:
-            if self.mesh is not None:
-                self.mesh.remove()
-            self.mesh = self.client.scene.add_mesh_skinned(
-                "/animal", m.vertices, m.faces, bone_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(JOINTS), 1)),
-                bone_positions=rest, skin_weights=m.weights, color=BONE_COLOR, material="standard",
-                flat_shading=False, side="double", cast_shadow=True, receive_shadow=True)
+            if self.mesh is None:
+                self.mesh = self.client.scene.add_mesh_skinned(
+                    "/animal", m.vertices, m.faces, bone_wxyzs=rest_wxyz, bone_positions=rest,
+                    skin_weights=m.weights, color=BONE_COLOR, material="standard", flat_shading=False,
+                    side="double", cast_shadow=True, receive_shadow=True)
+            else:
+                # The mesh node is updated in place, never removed and added again: viser's
+                # client (1.1.1) can throw while unmounting a skinned mesh that was re-added
+                # under its name, which blanks the whole page (seen under load in the e2e tests).
+                idx, wts = _top4_skin(m.weights)
+                with self.client.atomic():
+                    self.mesh.vertices = np.asarray(m.vertices, np.float32)
+                    self.mesh.faces = np.asarray(m.faces, np.uint32)
+                    self.mesh.skin_indices = idx
+                    self.mesh.skin_weights = wts
+                    self.mesh.bone_wxyzs = rest_wxyz.astype(np.float32)
+                    self.mesh.bone_positions = np.asarray(rest, np.float32)
             self.mesh_source = m.source
         l = sk.hip_height
         r = max(0.02 * l, 0.012)
@@ -625,6 +637,18 @@ class Tab:
         self._dirty.set()
 
 
+def _top4_skin(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Skin weights (V, n_bones) as the 4 strongest influences per vertex: indices (V, 4)
+    uint16 and weights (V, 4) float32, the form viser keeps (as add_mesh_skinned does)."""
+    k = min(4, weights.shape[1])
+    idx = np.argsort(weights, axis=-1)[:, -k:]
+    w = np.take_along_axis(weights, idx, -1)
+    if k < 4:
+        idx = np.pad(idx, ((0, 0), (0, 4 - k)))
+        w = np.pad(w, ((0, 0), (0, 4 - k)))
+    return idx.astype(np.uint16), w.astype(np.float32)
+
+
 def _safe_float(v: Any, default: float) -> float:
     try:
         f = float(v)
@@ -676,17 +700,24 @@ class StudioApp:
         return f"http://{self.server.get_host()}:{self.server.get_port()}"
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        t0 = time.perf_counter()
         try:
             tab = Tab(self, client)
         except Exception:  # never let one tab's setup stop the server
+            print(f"studio: browser tab {client.client_id} could not be set up:", flush=True)
             traceback.print_exc()
             return
         with self._lock:
             self.tabs[client.client_id] = tab
+            n = len(self.tabs)
+        print(f"studio: browser tab {client.client_id} connected ({n} open, set up in "
+              f"{time.perf_counter() - t0:.1f} s)", flush=True)
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
             tab = self.tabs.pop(client.client_id, None)
+            n = len(self.tabs)
+        print(f"studio: browser tab {client.client_id} disconnected ({n} open)", flush=True)
         if tab is not None:
             tab.close()
 

@@ -89,6 +89,8 @@ def test_export_formats_and_errors(tmp_path):
     (["walk", "horse", "--speed", "1", "--froude", "0.2"], "either a speed or a Froude"),
     (["export", "horse", "--out", "/nonexistent-dir/h.glb"], "cannot write"),
     (["export", "horse", "--out", "h.xyz"], "unknown format"),
+    (["walk", "horse", "--fps", "1e9"], "at most 100,000"),  # before: allocated until killed
+    (["check", "horse", "--fps", "1e9"], "at most 100,000"),
 ])
 def test_bad_input_exits_non_zero_without_traceback(args, words):
     p = subprocess.run([str(ZOOMORPH), *args], capture_output=True, text=True, timeout=120)

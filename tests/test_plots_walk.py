@@ -4,7 +4,6 @@ from __future__ import annotations
 import shutil
 import struct
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -191,17 +190,25 @@ def test_gif_preview(motions, animal, artifacts_dir):
     _no_temp_files(out)
 
 
-def test_gif_is_fast(motions, tmp_path):
-    m = motions["horse"]
-    fps = m.n_frames / m.period  # the motion's own 70 frames
-    t = time.perf_counter()
-    save_preview(m, tmp_path / "h.gif", fps=fps, human=True)
-    dt = time.perf_counter() - t
+def test_gif_frame_delays_play_the_cycle_in_real_time(motions, tmp_path):
+    """GIF delays are whole centiseconds: fps 30 becomes 100/3 (30 ms frames) and the clip
+    lasts the cycle within half a frame (before, 33 ms was stored as 30 ms: 10 % too fast);
+    above 50 fps (delays browsers slow down) it is refused."""
     from PIL import Image
 
-    with Image.open(tmp_path / "h.gif") as im:
-        assert im.n_frames == m.n_frames
-    assert dt < 5.0, f"70-frame horse GIF took {dt:.2f} s"
+    m = motions["horse"]
+    for fps, delay in ((30.0, 30), (25.0, 40), (50.0, 20)):
+        p = save_preview(m, tmp_path / f"h{fps:.0f}.gif", fps=fps, human=False, width_px=320)
+        with Image.open(p) as im:
+            n = im.n_frames
+            assert im.info["duration"] == delay
+        assert n == max(2, round(m.period * 1000 / delay))
+        assert abs(n * delay / 1000 - m.period) <= 0.5 * delay / 1000 + 1e-12
+    with pytest.raises(ZoomorphError, match="too high for a GIF"):
+        save_preview(m, tmp_path / "fast.gif", fps=m.n_frames / m.period)
+    with pytest.raises(ZoomorphError, match="preview frames"):
+        save_preview(m, tmp_path / "long.mp4", fps=1e6)
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["h25.gif", "h30.gif", "h50.gif"]
 
 
 @pytest.mark.skipif(shutil.which("ffmpeg") is None and not Path("/usr/bin/ffmpeg").exists(),
@@ -223,6 +230,24 @@ def test_mp4_preview(motions, artifacts_dir):
     assert int(w) % 2 == 0 and int(h) % 2 == 0
     assert int(frames) == 2 * m.n_frames
     _no_temp_files(out)
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is None and not Path("/usr/bin/ffmpeg").exists(),
+                    reason="no ffmpeg on this machine")
+def test_mp4_of_a_high_rate_motion_defaults_to_60_fps(motions, tmp_path):
+    """A 240 fps motion (for analysis) previews at 60 fps, not as a 240 fps video."""
+    m = motions["cat"].resampled(240)
+    path = save_preview(m, tmp_path / "cat.mp4", human=False)
+    ffprobe = shutil.which("ffprobe") or "/usr/bin/ffprobe"
+    if not Path(ffprobe).exists():
+        pytest.skip("no ffprobe")
+    res = subprocess.run([ffprobe, "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
+                          "stream=nb_read_frames,r_frame_rate", "-of", "csv=p=0", str(path)],
+                         capture_output=True, text=True, check=True)
+    rate, frames = res.stdout.strip().split(",")
+    assert int(frames) == max(2, round(60 * m.period))
+    num, den = (float(x) for x in rate.split("/"))
+    assert num / den == pytest.approx(int(frames) / m.period, rel=1e-3)
 
 
 def test_preview_bad_path_raises_and_leaves_nothing(motions, tmp_path):

@@ -204,6 +204,23 @@ def test_batch_input_errors_are_named():
         walk_batch([horse], fps=0)
     with pytest.raises(ZoomorphError, match="out of range"):
         walk_batch([horse]).motion(3)
+    # Too many frames: refused before anything is allocated (30 x 92,000 frames = 10.9 GB).
+    with pytest.raises(ZoomorphError, match=r"GB of motion .* lower fps or split the batch"):
+        walk_batch([horse] * 30, fps=80_000)
+    with pytest.raises(ZoomorphError, match="frames per cycle"):
+        walk_batch([horse], fps=1e6)
+
+
+def test_frame_count_limit_names_fps_and_the_largest_allowed():
+    from zoomorph.gait.api import MAX_FRAMES_PER_CYCLE, frame_times
+
+    t, fps = frame_times(1.25, MAX_FRAMES_PER_CYCLE / 1.25)  # the limit itself is fine
+    assert t.size == MAX_FRAMES_PER_CYCLE and fps == pytest.approx(MAX_FRAMES_PER_CYCLE / 1.25)
+    with pytest.raises(ZoomorphError, match=r"fps 1e\+09 gives 1,250,000,000 frames .*fps up to 80,000"):
+        frame_times(1.25, 1e9)
+    m = zm.walk(zm.animal("cat"))
+    with pytest.raises(ZoomorphError, match="at most 100,000"):
+        m.resampled(1e9)
 
 
 @pytest.mark.parametrize("name", ["brown_bear", "african_elephant"])

@@ -20,11 +20,27 @@ from zoomorph.skeleton.validate import check_skeleton, check_skeletons
 _FIELDS = fields(WalkParams)
 
 
+# At most this many frames per cycle (a 1 s cycle at 100 kHz; 390 MB of motion): a larger
+# request is a typo (fps 6e5 for 60), not a sampling rate any capture system records.
+MAX_FRAMES_PER_CYCLE = 100_000
+# A batch's motion arrays may take at most this many bytes: per animal and frame its time and
+# phase, 34 joints' positions, world and local quaternions and translations (float64), and
+# per foot contact, target, reachable and pivot (WalkResult).
+MAX_BATCH_BYTES = 8 * 1024**3
+BYTES_PER_POSE = 2 * 8 + 34 * (3 + 4 + 4 + 3) * 8 + 4 * (1 + 3 * 8 + 1 + 8)
+
+
 def frame_times(period: float, fps: float) -> tuple[np.ndarray, float]:
-    """Frame times of one cycle: n = round(fps * period) frames spaced period / n (loop closes)."""
+    """Frame times of one cycle: n = round(fps * period) frames spaced period / n (loop closes).
+
+    Raises ZoomorphError for fps that is not a number > 0 or gives more than
+    MAX_FRAMES_PER_CYCLE frames."""
     if not (math.isfinite(fps) and fps > 0):
         raise ZoomorphError(f"fps must be a number > 0, got {fps}")
     n = max(2, int(round(fps * period)))
+    if n > MAX_FRAMES_PER_CYCLE:
+        raise ZoomorphError(f"fps {fps:g} gives {n:,} frames for a {period:.3g} s cycle; at most "
+                            f"{MAX_FRAMES_PER_CYCLE:,} (fps up to {MAX_FRAMES_PER_CYCLE / period:,.0f} here)")
     return np.arange(n) * (period / n), n / period
 
 
@@ -225,9 +241,14 @@ def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: fl
         refs = [p.reference for p in ps]
         lams = np.array([_lam(sk, p) for sk, p in zip(sks, ps)])
         taus = np.sqrt(lams)
+    F = max(2, int(round(fps * float(np.median([p.period for p in ps])))))
+    need = len(sks) * F * BYTES_PER_POSE
+    if F > MAX_FRAMES_PER_CYCLE or need > MAX_BATCH_BYTES:
+        raise ZoomorphError(f"fps {fps:g} gives {len(sks):,} animals x {F:,} frames, {need / 1024**3:.1f} GB of "
+                            f"motion (at most {MAX_BATCH_BYTES / 1024**3:.0f} GB and {MAX_FRAMES_PER_CYCLE:,} frames "
+                            f"per cycle): lower fps or split the batch")
     gen = WalkGenerator(sks, ps, travel=travel)
     periods = 1.0 / gen.p["cadence"]
-    F = max(2, int(round(fps * float(np.median(periods)))))
     t = periods[:, None] * (np.arange(F)[None, :] / F)
     return Batch(tuple(sks), tuple(gen.params), tuple(refs), lams, taus, gen.evaluate(t), gen, travel)
 

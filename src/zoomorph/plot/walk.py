@@ -787,6 +787,12 @@ def _preview_scene(motion: Any, fps: float, dpi: float, human: bool, cycles: int
     return _Scene(fig, frame, n * cycles, fps_eff)
 
 
+#: GIF frame rate limit (20 ms delays) and the MP4 default's cap; frames in one preview file.
+GIF_MAX_FPS = 50.0
+MP4_DEFAULT_MAX_FPS = 60.0
+MAX_PREVIEW_FRAMES = 20_000
+
+
 def save_preview(motion: Any, path: str | os.PathLike[str], fps: float | None = None, human: bool = True, *,
                  dpi: float = 100.0, cycles: int = 1, width_px: int = 800) -> Path:
     """Write an animated side view of the walk to ``path`` (``.gif`` with Pillow, ``.mp4``
@@ -800,8 +806,11 @@ def save_preview(motion: Any, path: str | os.PathLike[str], fps: float | None = 
 
     Args:
         fps: frames per second; default 50 for GIF (20 ms frames, which every viewer
-            plays at the right speed) and the motion's own rate for MP4. The cycle gets
-            ``round(fps * period)`` frames (the loop closes exactly).
+            plays at the right speed) and the motion's own rate, at most 60, for MP4. The
+            cycle gets ``round(fps * period)`` frames (the loop closes exactly). A GIF stores
+            frame delays in whole hundredths of a second and browsers slow down delays under
+            20 ms, so GIF fps is at most 50 and becomes the nearest 100 / k (50, 33.3, 25,
+            20, ...): the clip then plays in real time, within half a frame per cycle.
         human: draw the 1.8 m human.
         cycles: how many cycles the file holds (it loops either way).
 
@@ -812,12 +821,21 @@ def save_preview(motion: Any, path: str | os.PathLike[str], fps: float | None = 
     target = _check_target(path, (".gif", ".mp4"))
     kind = target.suffix.lower()
     if fps is None:
-        fps = 50.0 if kind == ".gif" else float(motion.fps)
+        fps = 50.0 if kind == ".gif" else min(float(motion.fps), MP4_DEFAULT_MAX_FPS)
     if not (np.isfinite(fps) and fps > 0):
         raise ZoomorphError(f"fps must be a number > 0, got {fps}")
+    if kind == ".gif":
+        if fps > GIF_MAX_FPS + 1e-9:
+            raise ZoomorphError(f"fps {fps:g} is too high for a GIF: at most {GIF_MAX_FPS:g} (frame delays are "
+                                f"whole hundredths of a second and browsers slow down delays under 20 ms); "
+                                f"write an .mp4 for higher rates")
+        fps = 100.0 / max(2, round(100.0 / fps))  # a whole number of centiseconds per frame
     cycles = int(cycles)
     if cycles < 1:
         raise ZoomorphError(f"cycles must be >= 1, got {cycles}")
+    if fps * motion.period * cycles > MAX_PREVIEW_FRAMES:
+        raise ZoomorphError(f"fps {fps:g} gives {fps * motion.period * cycles:,.0f} preview frames; at most "
+                            f"{MAX_PREVIEW_FRAMES:,} (lower fps or cycles)")
     ffmpeg = _ffmpeg_exe() if kind == ".mp4" else None
     if kind == ".gif":
         try:
@@ -832,7 +850,7 @@ def save_preview(motion: Any, path: str | os.PathLike[str], fps: float | None = 
         images = [pal] + [Image.fromarray(f).quantize(palette=pal, dither=Image.Dither.NONE) for f in frames[1:]]
         buf = io.BytesIO()
         images[0].save(buf, format="GIF", save_all=True, append_images=images[1:],
-                       duration=int(round(1000.0 / scene.fps)), loop=0, disposal=1, optimize=False)
+                       duration=10 * int(round(100.0 / fps)), loop=0, disposal=1, optimize=False)
         return atomic_write_bytes(target, buf.getvalue())
 
     # MP4: pipe raw frames to ffmpeg writing a temporary file beside the target

@@ -293,6 +293,14 @@ def test_script_bad_input_exits_1_without_traceback(tmp_path):
     p = _zoomorph("morph", "horse", "donkey", "--weight", "inf", "--out", tmp_path / "m.toml", cwd=tmp_path)
     assert p.returncode == 1 and "Traceback" not in p.stderr and "finite" in p.stderr
 
+    # random: a negative seed used to end in numpy's traceback
+    for args, words in ((["--seed", "-1"], "seed must be an integer >= 0, got -1"),
+                        (["--seed", "1", "--temperature", "-1"], "temperature must be a number >= 0"),
+                        (["--seed", "1", "--components", "0"], "components must be an integer >= 1")):
+        p = _zoomorph("random", *args, "--out", tmp_path / "r.toml", cwd=tmp_path)
+        assert p.returncode == 1 and "Traceback" not in p.stderr + p.stdout and words in flat(p.stderr), p.stderr
+    assert not (tmp_path / "r.toml").exists()
+
 
 def test_script_good_input_exits_0(tmp_path):
     p = _zoomorph("validate", BUILTIN_DIR / "horse.toml", BUILTIN_DIR / "brown_bear.toml", cwd=tmp_path)

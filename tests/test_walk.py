@@ -150,6 +150,13 @@ def test_walk_file_round_trip_and_errors(tmp_path):
         load_walk(tmp_path / "bad.toml")
     msg = str(e.value)
     assert "duty_factor" in msg and "pelvis_roll_deg" in msg and "speed" in msg and len(e.value.problems) == 3
+    # a misspelt or shortened name gets the known names it is closest to
+    (tmp_path / "typo.toml").write_text('step_height = 0.1\nduty_factr = 0.6\n')
+    with pytest.raises(ValidationError) as e:
+        load_walk(tmp_path / "typo.toml")
+    msg = str(e.value)
+    assert "step_height: unknown walk parameter (did you mean step_height_hind, step_height_fore" in msg
+    assert "duty_factr: unknown walk parameter (did you mean duty_factor" in msg
 
 
 def test_sampling_any_time_and_resampling(motions):

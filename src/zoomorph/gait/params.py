@@ -8,6 +8,8 @@ rescales them to another animal by dynamic similarity.
 
 from __future__ import annotations
 
+import difflib
+
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
@@ -187,6 +189,11 @@ class WalkParams:
                 hint = ""
                 if k + "_deg" in known:
                     hint = f" (angles are given in degrees as {k}_deg)"
+                else:
+                    close = difflib.get_close_matches(k, list(known), n=3, cutoff=0.6)
+                    close += [n for n in known if n.startswith(k + "_") and n not in close]
+                    if close:
+                        hint = f" (did you mean {', '.join(close[:3])}?)"
                 P.append(Problem(k, v, f"unknown walk parameter{hint}"))
                 continue
             f = known[k]

@@ -198,7 +198,13 @@ class MorphologySpace:
                temperature: float = 1.0, name: str | None = None, max_tries: int = 200) -> Skeleton:
         """A random plausible animal: Gaussian PCA weights (variance of each component,
         times ``temperature**2``) over the first components, kept only if it validates."""
-        seed = rng if isinstance(rng, int) else None
+        if isinstance(rng, (bool, np.bool_)) or (isinstance(rng, (int, np.integer)) and rng < 0):
+            raise ZoomorphError(f"seed must be an integer >= 0, got {rng!r}")
+        if not (isinstance(n_components, (int, np.integer)) and n_components >= 1):
+            raise ZoomorphError(f"components must be an integer >= 1, got {n_components!r}")
+        if not (np.isfinite(temperature) and temperature >= 0):
+            raise ZoomorphError(f"temperature must be a number >= 0, got {temperature!r}")
+        seed = int(rng) if isinstance(rng, (int, np.integer)) else None
         rng = np.random.default_rng(rng)
         k = min(n_components, len(self.explained_variance))
         sd = np.sqrt(self.explained_variance[:k]) * temperature

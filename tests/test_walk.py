@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -216,6 +217,34 @@ def test_batch_input_errors_are_named():
         walk_batch([horse] * 30, fps=80_000)
     with pytest.raises(ZoomorphError, match="frames per cycle"):
         walk_batch([horse], fps=1e6)
+
+
+def test_api_takes_names_and_names_wrong_types():
+    """zm.walk takes a library animal's name as well as a Skeleton; anything else, and
+    speeds / fps that are not numbers, get a ZoomorphError naming the argument."""
+    m = zm.walk("cat")
+    np.testing.assert_array_equal(m.positions, zm.walk(zm.animal("cat")).positions)
+    assert [s.name for s in walk_batch(["cat", zm.animal("dog")]).skeletons] == ["cat", "dog"]
+    horse = zm.animal("horse")
+    for call, words in ((lambda: zm.walk(None), "sk must be a Skeleton"),
+                        (lambda: zm.walk("unicorn"), "unknown animal 'unicorn'"),
+                        (lambda: walk_batch("horse"), "needs a list of skeletons"),
+                        (lambda: walk_batch([horse, 3]), "skeletons[1] must be a Skeleton"),
+                        (lambda: zm.walk(horse, speed="fast"), "--speed must be a number, got 'fast'"),
+                        (lambda: zm.walk(horse, froude=[0.1, 0.2]), "--froude must be a number"),
+                        (lambda: zm.walk(horse, fps="60"), "fps must be a number, got '60'"),
+                        (lambda: walk_params("horse", speed=None, froude="x"), "--froude must be a number")):
+        with pytest.raises(ZoomorphError, match=re.escape(words)):
+            call()
+
+
+def test_motion_at_refuses_times_that_would_give_nan_poses():
+    m = zm.walk(zm.animal("dog"))
+    assert m.at(0.25).positions.shape == (1,) + m.positions.shape[1:]
+    for t, words in ((np.array([0.1, np.nan]), "finite, got nan at index 1"), (np.inf, "finite, got inf at index 0"),
+                     (np.zeros((2, 3)), "1-D array"), ("soon", "must be numbers")):
+        with pytest.raises(ZoomorphError, match=re.escape(words)):
+            m.at(t)
 
 
 def test_frame_count_limit_names_fps_and_the_largest_allowed():

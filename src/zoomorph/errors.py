@@ -39,3 +39,14 @@ class ValidationError(ZoomorphError, ValueError):
         n = len(self.problems)
         lines = [f"{head}{n} problem{'s' if n != 1 else ''}:"] + [f"  - {p}" for p in self.problems]
         super().__init__("\n".join(lines))
+
+
+def as_number(value: object, what: str) -> float:
+    """``value`` as a float, or a ZoomorphError naming ``what`` (e.g. "fps") when it is not
+    a real number (a string, None, a complex number, an array of several values)."""
+    if isinstance(value, (str, bytes)) or value is None or isinstance(value, complex):
+        raise ZoomorphError(f"{what} must be a number, got {value!r}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ZoomorphError(f"{what} must be a number, got {value!r}") from None

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from zoomorph.errors import ZoomorphError
 from zoomorph._quat import quat_from_matrix  # noqa: F401  (public here: zoomorph.motion.quat_from_matrix)
 from zoomorph.skeleton.model import Skeleton
 from zoomorph.skeleton.topology import JOINT, JOINT_PARENTS, JOINTS
@@ -46,6 +47,21 @@ class Pose:
     reachable: np.ndarray
     targets: np.ndarray
     pivot: np.ndarray
+
+
+def _times(times) -> np.ndarray:
+    """Times (s) to evaluate at as a 1-D float array, or a ZoomorphError naming the problem
+    (not numbers, more than one dimension, NaN or infinite values)."""
+    try:
+        t = np.atleast_1d(np.asarray(times, float))
+    except (TypeError, ValueError):
+        raise ZoomorphError(f"times must be numbers (seconds), got {times!r}"[:200]) from None
+    if t.ndim != 1:
+        raise ZoomorphError(f"times must be a number or a 1-D array, got an array of shape {t.shape}")
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise ZoomorphError(f"times must be finite, got {t[bad[0]]} at index {bad[0]} ({bad.size} in all)")
+    return t
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,13 +155,17 @@ class Motion:
 
     # ---------------------------------------------------------------- evaluation
     def at(self, times, travel: bool | None = None) -> Pose:
-        """Evaluate the walk at any times (s), e.g. for another frame rate or a long clip."""
+        """Evaluate the walk at any times (s), e.g. for another frame rate or a long clip.
+
+        times: a number or a 1-D array of finite numbers (any values: the walk is periodic,
+        and travelling the root keeps moving forward). Anything else is a ZoomorphError."""
+        t = _times(times)
         gen = self.generator
         if travel is not None and travel != gen.travel:
             from zoomorph.gait.generator import WalkGenerator
 
             gen = WalkGenerator([self.skeleton], [self.params], travel=travel, fit=False)
-        return pose_from_result(gen.evaluate(np.atleast_1d(np.asarray(times, float))), 0)
+        return pose_from_result(gen.evaluate(t), 0)
 
     def resampled(self, fps: float) -> "Motion":
         """The same cycle sampled at another frame rate."""

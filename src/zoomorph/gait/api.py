@@ -7,7 +7,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from zoomorph.errors import ZoomorphError
+from zoomorph.errors import ZoomorphError, as_number
 from zoomorph.gait.generator import WalkGenerator
 from zoomorph.gait.params import G, WalkParams
 from zoomorph.gait.references import choose_reference, choose_references, reference_walk
@@ -35,6 +35,7 @@ def frame_times(period: float, fps: float) -> tuple[np.ndarray, float]:
 
     Raises ZoomorphError for fps that is not a number > 0 or gives more than
     MAX_FRAMES_PER_CYCLE frames."""
+    fps = as_number(fps, "fps")
     if not (math.isfinite(fps) and fps > 0):
         raise ZoomorphError(f"fps must be a number > 0, got {fps}")
     n = max(2, int(round(fps * period)))
@@ -50,6 +51,7 @@ def walk_params(sk: Skeleton, *, speed: float | None = None, froude: float | Non
     """The walk parameters for an animal: reference (chosen or named, or ``params``),
     transferred by dynamic similarity, then moved to the asked speed, then ``overrides``
     (any :class:`WalkParams` field, SI units) applied. Returns (params, reference, lambda, tau)."""
+    sk = _skeleton(sk, library, "sk")
     if params is None:
         ref_name = reference or choose_reference(sk, library)[0]
         ref = reference_walk(ref_name)
@@ -77,7 +79,12 @@ def walk_params_batch(skeletons, *, speed: float | None = None, froude: float | 
     with its index and name."""
     if speed is not None and froude is not None:
         raise ZoomorphError("give either a speed or a Froude number, not both")
-    sks = list(skeletons)
+    speed = None if speed is None else as_number(speed, "--speed")
+    froude = None if froude is None else as_number(froude, "--froude")
+    if isinstance(skeletons, (str, Skeleton)):
+        raise ZoomorphError(f"walk_params_batch needs a list of skeletons or animal names, got one "
+                            f"{type(skeletons).__name__}")
+    sks = [_skeleton(s, library, f"skeletons[{i}]") for i, s in enumerate(skeletons)]
     refs = [reference] * len(sks) if reference else choose_references(sks, library)[0]
     h = np.array([sk.hip_height for sk in sks], float)
     out: list[WalkParams | None] = [None] * len(sks)
@@ -127,7 +134,7 @@ def walk(sk: Skeleton, *, speed: float | None = None, froude: float | None = Non
     """One walk cycle of ``sk``.
 
     Args:
-        sk: the animal (e.g. ``zm.animal("horse")``).
+        sk: the animal (e.g. ``zm.animal("horse")``), or a library animal's name.
         speed: m/s, or ``froude``: v^2 / (g l). Default: the reference walk's Froude number.
         reference: name of a stored reference walk (default: nearest animal, Section IV).
         params: a full walk to use as reference instead of a stored one.
@@ -135,6 +142,7 @@ def walk(sk: Skeleton, *, speed: float | None = None, froude: float | None = Non
         travel: root moves forward (True) or the walk stays in place.
         overrides: any walk parameter (SI units), applied after transfer.
     """
+    sk = _skeleton(sk, library, "sk")
     check_skeleton(sk)
     p, ref, lam, tau = walk_params(sk, speed=speed, froude=froude, reference=reference, params=params,
                                    library=library, **overrides)
@@ -143,6 +151,18 @@ def walk(sk: Skeleton, *, speed: float | None = None, froude: float | None = Non
     t, eff = frame_times(p.period, fps)
     pose = pose_from_result(gen.evaluate(t), 0)
     return Motion(sk, p, ref, lam, tau, eff, travel, pose, gen, walk_notes(gen, 0))
+
+
+def _skeleton(sk: object, library, what: str) -> Skeleton:
+    """A Skeleton as given, or the library animal of that name; else a named error."""
+    if isinstance(sk, Skeleton):
+        return sk
+    if isinstance(sk, str):
+        from zoomorph.skeleton.library import animal
+
+        return animal(sk, library)
+    raise ZoomorphError(f"{what} must be a Skeleton (e.g. zm.animal(\"horse\")) or an animal name, "
+                        f"got {type(sk).__name__}")
 
 
 def walk_notes(gen: WalkGenerator, b: int) -> tuple[str, ...]:
@@ -215,7 +235,7 @@ def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: fl
     the kernels run on every core).
 
     Args:
-        skeletons: the animals.
+        skeletons: the animals (Skeletons or library animal names).
         params: one :class:`WalkParams` per animal, used as given; default: each animal's
             own walk (:func:`walk_params`: nearest reference, transferred, at ``speed`` or
             ``froude`` if given, from ``reference`` if named).
@@ -223,9 +243,13 @@ def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: fl
             frames F over its own period, so the arrays are rectangular ``(B, F, ...)``.
         travel: root moves forward (True) or the walks stay in place.
     """
-    sks = list(skeletons)
+    if isinstance(skeletons, (str, Skeleton)):
+        raise ZoomorphError(f"walk_batch needs a list of skeletons or animal names, got one {type(skeletons).__name__} "
+                            f"(use zm.walk for one animal, or walk_batch([...]))")
+    sks = [_skeleton(s, library, f"skeletons[{i}]") for i, s in enumerate(skeletons)]
     if not sks:
         raise ZoomorphError("walk_batch needs at least one skeleton")
+    fps = as_number(fps, "fps")
     if not (math.isfinite(fps) and fps > 0):
         raise ZoomorphError(f"fps must be a number > 0, got {fps}")
     check_skeletons(sks)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from zoomorph.errors import ZoomorphError
+from zoomorph.errors import ZoomorphError, as_number
 from zoomorph.gait.params import ANGLE, G, LENGTH, NAME, PHASE, RATIO, SPEED, WALK_RATIO, WalkParams
 
 STRIDE_EXPONENT = 0.3  # Alexander (1976): stride / l = 2.3 Fr^0.3
@@ -105,10 +105,12 @@ def at_speed(p: WalkParams, speed: float | None = None, froude: float | None = N
     if speed is None and froude is None:
         return p
     if froude is not None:
+        froude = as_number(froude, "--froude")
         if not (math.isfinite(froude) and froude > 0):
             raise ZoomorphError(f"--froude must be a number > 0, got {froude}")
         speed = math.sqrt(froude * G * p.hip_height)
     assert speed is not None
+    speed = as_number(speed, "--speed")
     if not (math.isfinite(speed) and speed > 0):
         raise ZoomorphError(f"--speed must be a number > 0 m/s, got {speed}")
     fr, duty, walk_ratio = speed_change(p.speed, p.walk_ratio, p.duty_factor, p.hip_height, speed)

@@ -87,6 +87,30 @@ def bench_batch(n, repeat=3):
     dt = time.perf_counter() - t0
     print(f"    walk_batch end to end (checks, walk_params_batch, generator, poses): {dt:.3f} s, "
           f"{n / dt:,.0f} animal-cycles/s")
+    # Batch after batch into the same arrays (out=): no allocation or first touch of ~4 kB
+    # per animal and frame each time.
+    prev = walk_batch(sks, fps=60)
+    t_fresh, t_reuse, ev_fresh, ev_reuse = [], [], [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        walk_batch(sks, fps=60)
+        t_fresh.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        walk_batch(sks, fps=60, out=prev)
+        t_reuse.append(time.perf_counter() - t0)
+        gen_t = prev.generator
+        tt = prev.result.times
+        t0 = time.perf_counter()
+        gen_t.evaluate(tt)
+        ev_fresh.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        gen_t.evaluate(tt, out=prev.result)
+        ev_reuse.append(time.perf_counter() - t0)
+    m_f, m_r = statistics.median(t_fresh), statistics.median(t_reuse)
+    print(f"    walk_batch into an earlier batch's arrays (out=): {m_r:.3f} s, {n / m_r:,.0f} animal-cycles/s "
+          f"(fresh arrays in the same runs: {m_f:.3f} s, {n / m_f:,.0f}/s); evaluate alone "
+          f"{statistics.median(ev_reuse) * 1e3:.0f} ms into reused arrays, {statistics.median(ev_fresh) * 1e3:.0f} ms "
+          f"into fresh ones")
 
 
 

@@ -219,6 +219,54 @@ def test_batch_input_errors_are_named():
         walk_batch([horse], fps=1e6)
 
 
+@pytest.mark.parametrize("kernel", ["numba", "numpy"])
+def test_evaluate_into_reused_arrays_gives_the_same_poses(kernel):
+    """evaluate(out=...) writes into an earlier result's arrays and gives the same poses as a
+    fresh evaluation; an out of the wrong shape, dtype or layout is refused by name."""
+    pytest.importorskip("numba") if kernel == "numba" else None
+    from dataclasses import replace
+
+    from zoomorph.gait.generator import WalkGenerator
+
+    sks = [zm.animal(n) for n in ("cat", "horse", "brown_bear")]
+    gen = WalkGenerator(sks, [walk_params(s)[0] for s in sks], kernel=kernel)
+    t1 = np.linspace(0.0, 0.5, 7)
+    t2 = np.linspace(0.3, 2.0, 7)
+    old = gen.evaluate(t1)
+    fresh = gen.evaluate(t2)
+    again = gen.evaluate(t2, out=old)
+    assert again.positions is old.positions and again.q_local is old.q_local
+    np.testing.assert_array_equal(again.times, t2[None].repeat(3, 0))
+    for name in ("positions", "q_world", "q_local", "t_local", "contacts", "targets", "reachable", "pivot"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name), err_msg=name)
+    with pytest.raises(ValueError, match=r"out.positions must be a \(3, 5, 34, 3\) float64"):
+        gen.evaluate(t2[:5], out=fresh)
+    with pytest.raises(ValueError, match="out.contacts must be"):
+        gen.evaluate(t2, out=replace(fresh, contacts=fresh.contacts.astype(int)))
+    with pytest.raises(ValueError, match="out.q_local must be a C-contiguous"):
+        gen.evaluate(t2, out=replace(fresh, q_local=np.asfortranarray(fresh.q_local)))
+    with pytest.raises(ValueError, match="out.q_local shares memory"):
+        gen.evaluate(t2, out=replace(fresh, q_local=fresh.q_world))
+    with pytest.raises(ValueError, match="must be a WalkResult"):
+        gen.evaluate(t2, out=fresh.positions)
+
+
+def test_walk_batch_into_an_earlier_batch():
+    space = zm.morphology_space()
+    b = [space.sample(i) for i in range(6)]
+    ref = walk_batch(b, travel=False)  # another walk with as many animals and frames
+    first = walk_batch(b)
+    assert ref.result.positions.shape == first.result.positions.shape
+    second = walk_batch(b, travel=False, out=first)
+    assert second.result.positions is first.result.positions
+    np.testing.assert_array_equal(second.result.positions, ref.result.positions)
+    np.testing.assert_array_equal(second.motion(2).positions, ref.motion(2).positions)
+    with pytest.raises(ZoomorphError, match="must have 3 animals"):
+        walk_batch(b[:3], out=ref)
+    with pytest.raises(ZoomorphError, match="out must be an earlier Batch"):
+        walk_batch(b, out=ref.result)
+
+
 def test_api_takes_names_and_names_wrong_types():
     """zm.walk takes a library animal's name as well as a Skeleton; anything else, and
     speeds / fps that are not numbers, get a ZoomorphError naming the argument."""

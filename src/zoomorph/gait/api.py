@@ -230,7 +230,8 @@ class Batch:
 
 
 def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: float | None = None,
-               reference: str | None = None, fps: float = 60.0, travel: bool = True, library=None) -> Batch:
+               reference: str | None = None, fps: float = 60.0, travel: bool = True, library=None,
+               out: "Batch | None" = None) -> Batch:
     """One walk cycle for each of many animals, computed together (vectorised; with numba
     the kernels run on every core).
 
@@ -242,7 +243,13 @@ def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: fl
         fps: frames per second of the median cycle; every animal gets the same number of
             frames F over its own period, so the arrays are rectangular ``(B, F, ...)``.
         travel: root moves forward (True) or the walks stay in place.
+        out: an earlier Batch with as many animals and frames, whose arrays are written
+            over (that Batch then holds the new poses): generating batch after batch this
+            way skips allocating ~4 kB per animal and frame each time (see
+            :meth:`WalkGenerator.evaluate`).
     """
+    if out is not None and not isinstance(out, Batch):
+        raise ZoomorphError(f"out must be an earlier Batch of walk_batch, got {type(out).__name__}")
     if isinstance(skeletons, (str, Skeleton)):
         raise ZoomorphError(f"walk_batch needs a list of skeletons or animal names, got one {type(skeletons).__name__} "
                             f"(use zm.walk for one animal, or walk_batch([...]))")
@@ -274,7 +281,11 @@ def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: fl
     gen = WalkGenerator(sks, ps, travel=travel)
     periods = 1.0 / gen.p["cadence"]
     t = periods[:, None] * (np.arange(F)[None, :] / F)
-    return Batch(tuple(sks), tuple(gen.params), tuple(refs), lams, taus, gen.evaluate(t), gen, travel)
+    try:
+        res = gen.evaluate(t, out=None if out is None else out.result)
+    except ValueError as err:
+        raise ZoomorphError(f"out: {err} (the earlier batch must have {len(sks)} animals and {F} frames)") from None
+    return Batch(tuple(sks), tuple(gen.params), tuple(refs), lams, taus, res, gen, travel)
 
 
 class _OneAnimal:

@@ -1045,8 +1045,14 @@ class WalkGenerator:
         return np.where(np.isnan(w), rig.width_hind if limb == "hind" else rig.width_fore, w)
 
     # ------------------------------------------------------------------ evaluation
-    def evaluate(self, times: np.ndarray) -> WalkResult:
-        """Poses at ``times`` (B, F) or (F,) seconds (t = 0: left hind initial contact)."""
+    def evaluate(self, times: np.ndarray, out: WalkResult | None = None) -> WalkResult:
+        """Poses at ``times`` (B, F) or (F,) seconds (t = 0: left hind initial contact).
+
+        out: a WalkResult of the same shapes (B, F) whose arrays are written over and
+        returned (in a new WalkResult with these times), as numpy's ``out=``: generating many
+        batches in a row into the same arrays skips allocating and first touching ~4 kB per
+        animal and frame each time (on this project's VM that is most of a fresh batch's
+        evaluation). The arrays of ``out`` no longer hold their old poses."""
         p, rig = self.p, self.rig
         B = self.B
         t = np.asarray(times, float)
@@ -1055,13 +1061,19 @@ class WalkGenerator:
         F = t.shape[1]
         u = np.mod(t * p["cadence"][:, None], 1.0)
         keys = dict(pelvis=self.kp, neck=self.kn, scapula=self.ks, foot=self.foot)
+        if out is not None:
+            _check_out(out, B, F)
         if self._k is not None:
             a = self.pk
             tt = np.ascontiguousarray(t, float)
-            pos, t_local = np.empty((B, F, J, 3)), np.empty((B, F, J, 3))
-            q_local, q_world = np.empty((B, F, J, 4)), np.empty((B, F, J, 4))
-            contacts, reachable = np.empty((B, F, 4), bool), np.empty((B, F, 4), bool)
-            targets, pivots = np.empty((B, F, 4, 3)), np.empty((B, F, 4), np.int64)
+            if out is None:
+                pos, t_local = np.empty((B, F, J, 3)), np.empty((B, F, J, 3))
+                q_local, q_world = np.empty((B, F, J, 4)), np.empty((B, F, J, 4))
+                contacts, reachable = np.empty((B, F, 4), bool), np.empty((B, F, 4), bool)
+                targets, pivots = np.empty((B, F, 4, 3)), np.empty((B, F, 4), np.int64)
+            else:
+                pos, t_local, q_local, q_world = out.positions, out.t_local, out.q_local, out.q_world
+                contacts, reachable, targets, pivots = out.contacts, out.reachable, out.targets, out.pivot
             k = self._k
             (k.evaluate_parallel if B * F >= k.PARALLEL_WORK else k.evaluate)(tt, self.travel, a["rest"], a["frames"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"],
                              a["bx"], a["bc"], a["nx"], a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"],
@@ -1137,9 +1149,40 @@ class WalkGenerator:
         ppos = pos[:, :, np.maximum(par, 0)]
         ppos[:, :, par < 0] = 0.0
         t_local = np.einsum("...ji,...j->...i", Rp, pos - ppos)
-        return WalkResult(times=t, phase=u, positions=pos, q_world=quat_from_matrix(Rw),
-                          q_local=quat_from_matrix(R_local), t_local=t_local,
-                          contacts=contacts, targets=targets, reachable=reachable, pivot=pivots, keys=keys)
+        res = WalkResult(times=t, phase=u, positions=pos, q_world=quat_from_matrix(Rw),
+                         q_local=quat_from_matrix(R_local), t_local=t_local,
+                         contacts=contacts, targets=targets, reachable=reachable, pivot=pivots, keys=keys)
+        if out is None:
+            return res
+        for name in _OUT_ARRAYS:
+            np.copyto(getattr(out, name), getattr(res, name))
+        return replace(res, **{name: getattr(out, name) for name in _OUT_ARRAYS})
+
+
+#: WalkResult's per-frame arrays (shape after (B, F), dtype) that ``evaluate(out=...)`` reuses.
+_OUT_ARRAYS = {"positions": ((J, 3), np.float64), "q_world": ((J, 4), np.float64), "q_local": ((J, 4), np.float64),
+               "t_local": ((J, 3), np.float64), "contacts": ((4,), np.bool_), "targets": ((4, 3), np.float64),
+               "reachable": ((4,), np.bool_), "pivot": ((4,), np.int64)}
+
+
+def _check_out(out: WalkResult, B: int, F: int) -> None:
+    """``out`` can take B animals x F frames: every array of the right shape and dtype,
+    C-contiguous, writeable and not sharing memory with another (else ValueError naming it)."""
+    if not isinstance(out, WalkResult):
+        raise ValueError(f"out must be a WalkResult (e.g. an earlier evaluate's result), got {type(out).__name__}")
+    seen = []
+    for name, (tail, dtype) in _OUT_ARRAYS.items():
+        a = getattr(out, name)
+        want = (B, F) + tail
+        if not isinstance(a, np.ndarray) or a.shape != want or a.dtype != dtype:
+            got = f"{a.shape} {a.dtype}" if isinstance(a, np.ndarray) else type(a).__name__
+            raise ValueError(f"out.{name} must be a {want} {np.dtype(dtype)} array for {B} animals x {F} frames, "
+                             f"got {got}")
+        if not (a.flags.c_contiguous and a.flags.writeable):
+            raise ValueError(f"out.{name} must be a C-contiguous, writeable array")
+        if any(np.shares_memory(a, b) for b in seen):
+            raise ValueError(f"out.{name} shares memory with another array of out")
+        seen.append(a)
 
 
 def _hermite_path(s, ks, kv, m_start, m_end):

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from zoomorph.errors import ZoomorphError
 from zoomorph._quat import quat_from_matrix  # noqa: F401  (public here: zoomorph.motion.quat_from_matrix)
+from zoomorph.errors import ZoomorphError
 from zoomorph.skeleton.model import Skeleton
 from zoomorph.skeleton.topology import JOINT, JOINT_PARENTS, JOINTS
 

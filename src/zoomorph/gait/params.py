@@ -9,7 +9,6 @@ rescales them to another animal by dynamic similarity.
 from __future__ import annotations
 
 import difflib
-
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any

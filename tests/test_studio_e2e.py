@@ -105,7 +105,9 @@ def _dump_on_failure(request, artifacts_dir):
     _PAGES.clear()
     yield
     rep = getattr(request.node, "rep_call", None)
-    errors = [e for p in _PAGES for e in getattr(p, "zm_errors", [])]
+    # "ResizeObserver loop ..." is the browser's notice that a layout pass was deferred, not
+    # an error of the page's code.
+    errors = [e for p in _PAGES for e in getattr(p, "zm_errors", []) if "ResizeObserver loop" not in e]
     if rep is not None and rep.passed and errors:
         print(_diagnostics(), file=sys.stderr)
         _PAGES.clear()

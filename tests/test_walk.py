@@ -261,8 +261,17 @@ def test_walk_batch_into_an_earlier_batch():
     assert second.result.positions is first.result.positions
     np.testing.assert_array_equal(second.result.positions, ref.result.positions)
     np.testing.assert_array_equal(second.motion(2).positions, ref.motion(2).positions)
+    # the earlier batch no longer matches its arrays: it refuses to give motions or be reused
+    assert first.overwritten and not second.overwritten
+    with pytest.raises(ZoomorphError, match="written over by a later walk_batch"):
+        first.motion(0)
+    with pytest.raises(ZoomorphError, match="already hold a later walk_batch"):
+        walk_batch(b, out=first)
+    third = walk_batch(b, out=second)  # travelling again, into the same arrays
+    np.testing.assert_array_equal(third.motion(4).positions, walk_batch(b).motion(4).positions)
     with pytest.raises(ZoomorphError, match="must have 3 animals"):
         walk_batch(b[:3], out=ref)
+    assert not ref.overwritten  # a refused out is left as it was
     with pytest.raises(ZoomorphError, match="out must be an earlier Batch"):
         walk_batch(b, out=ref.result)
 

@@ -194,6 +194,9 @@ class Batch:
             world quaternions ``(B, F, J, 4)``, contacts ``(B, F, 4)``, ... (F frames each,
             frame k of animal b at k / F of its own cycle).
         generator: the :class:`WalkGenerator`, to evaluate the batch at any other times.
+
+    A Batch whose arrays a later ``walk_batch(..., out=batch)`` wrote over refuses
+    :meth:`motion` (its skeletons and parameters no longer match its poses).
     """
 
     skeletons: tuple[Skeleton, ...]
@@ -213,8 +216,20 @@ class Batch:
         """``(B, 2)`` how far (m) pelvis and neck were carried lower than the transferred walk."""
         return self.generator.lowered
 
+    @property
+    def overwritten(self) -> bool:
+        """True once a later ``walk_batch(..., out=this batch)`` wrote its poses here."""
+        return getattr(self, "_overwritten", False)
+
+    def _overwrite(self) -> None:
+        object.__setattr__(self, "_overwritten", True)
+
     def motion(self, b: int) -> Motion:
-        """Animal ``b`` as a :class:`Motion` (its arrays are views into the batch's)."""
+        """Animal ``b`` as a :class:`Motion` (its arrays are views into the batch's: a later
+        ``walk_batch(..., out=this batch)`` changes them too, so copy what you keep)."""
+        if self.overwritten:
+            raise ZoomorphError("this batch's arrays were written over by a later walk_batch(..., out=...): "
+                                "take the motions from the batch that call returned")
         if not -len(self) <= b < len(self):
             raise ZoomorphError(f"animal index {b} is out of range for a batch of {len(self)}")
         b = b % len(self)
@@ -244,9 +259,10 @@ def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: fl
             frames F over its own period, so the arrays are rectangular ``(B, F, ...)``.
         travel: root moves forward (True) or the walks stay in place.
         out: an earlier Batch with as many animals and frames, whose arrays are written
-            over (that Batch then holds the new poses): generating batch after batch this
-            way skips allocating ~4 kB per animal and frame each time (see
-            :meth:`WalkGenerator.evaluate`).
+            over: generating batch after batch this way skips allocating ~4 kB per animal
+            and frame each time (see :meth:`WalkGenerator.evaluate`). The earlier Batch then
+            refuses :meth:`Batch.motion`, and Motions taken from it before (views) show the
+            new poses: copy what you keep.
     """
     if out is not None and not isinstance(out, Batch):
         raise ZoomorphError(f"out must be an earlier Batch of walk_batch, got {type(out).__name__}")
@@ -281,10 +297,15 @@ def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: fl
     gen = WalkGenerator(sks, ps, travel=travel)
     periods = 1.0 / gen.p["cadence"]
     t = periods[:, None] * (np.arange(F)[None, :] / F)
+    if out is not None and out.overwritten:
+        raise ZoomorphError("out: that batch's arrays already hold a later walk_batch's poses; pass the batch "
+                            "that call returned")
     try:
         res = gen.evaluate(t, out=None if out is None else out.result)
     except ValueError as err:
         raise ZoomorphError(f"out: {err} (the earlier batch must have {len(sks)} animals and {F} frames)") from None
+    if out is not None:
+        out._overwrite()
     return Batch(tuple(sks), tuple(gen.params), tuple(refs), lams, taus, res, gen, travel)
 
 

@@ -82,6 +82,7 @@ class Tab:
         self._dirty = threading.Event()
         self._closed = False
         self.mesh = None
+        self._resend_at = 0.0  # monotonic time to send every bone's pose again (0: none due)
         self._build_scene()
         self._build_gui()
         self._rebuild_mesh()
@@ -138,10 +139,19 @@ class Tab:
         back = float(sk.locations[:, 1].min())
         self._human_y = back - 0.45 - 0.15 * l  # behind the tail: seen in side views
         self.human.position = (0.0, self._human_y, 0.0)
-        self._pose_now()
+        self._pose_now(resend=True)
+        # The page may rebuild the mesh a frame after it applied the poses (React commits
+        # later): send them once more when it has (matters while paused).
+        self._resend_at = time.monotonic() + 0.5
 
-    def _pose_now(self) -> None:
-        """Pose the mesh for the current time (also when paused)."""
+    def _pose_now(self, resend: bool = False) -> None:
+        """Pose the mesh for the current time (also when paused).
+
+        resend: send every bone's pose even where the server thinks the page has it. viser
+        skips a bone write equal to the last one, but the page's bones start at the rest pose
+        again whenever the mesh is updated (a new skeleton), and it only applies stored poses
+        after some bone moved: a size edit, which moves no joint, left the animal standing in
+        its rest pose while paused."""
         m = self.session.motion
         T = m.period
         n = m.n_frames
@@ -173,6 +183,9 @@ class Tab:
                 self.human.position = (human_x, human_y, 0.0)
                 for j in range(len(JOINTS)):
                     b = mesh.bones[j]
+                    if resend:  # an other value first, in the same update: the page ends at the pose
+                        b.wxyz = -q[j] if np.allclose(b.wxyz, q[j]) else q[j]
+                        b.position = pos[j] + 1.0 if np.allclose(b.position, pos[j]) else pos[j]
                     b.wxyz = q[j]
                     b.position = pos[j]
                 for f, foot in enumerate(_FOOT_ORDER):
@@ -185,6 +198,10 @@ class Tab:
     def tick(self, dt: float) -> None:
         if self._closed:
             return
+        if self._resend_at and time.monotonic() >= self._resend_at:
+            self._resend_at = 0.0
+            if not self.playing:  # playing, the next frame sends every bone anyway
+                self._pose_now(resend=True)
         if self.playing:
             self.t += dt * self.rate
             self._pose_now()

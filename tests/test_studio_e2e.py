@@ -315,6 +315,26 @@ def _overlap(a: np.ndarray, b: np.ndarray) -> float:
     return float((a & b).sum() / max((a | b).sum(), 1))
 
 
+def test_a_size_edit_while_paused_keeps_the_pose(browser, server, artifacts_dir):
+    """A bone width moves no joint: the paused animal must stay in its pose with the new
+    mesh (it fell back to the rest pose once the mesh was updated in place: overlap 0.35)."""
+    page = _open(browser, server)
+    _pause(page)
+    _tab(page, "Animal")
+    page.get_by_text("Sizes (19)", exact=True).click()
+    time.sleep(1.0)
+    before = _view_pixels(page, artifacts_dir / "studio_size_before.png")
+    w0 = _slider_value(page, "knee width")
+    _set_slider(page, "knee width", w0 * 1.6)
+    assert _wait_value(page, "knee width", w0 * 1.6) == pytest.approx(w0 * 1.6, abs=1e-3)
+    time.sleep(3.0)
+    after = _view_pixels(page, artifacts_dir / "studio_size_after.png")
+    assert (np.abs(after - before).sum(-1) > 40).mean() > 0.001, "the thicker knees did not show"
+    overlap = _overlap(_bones(after), _bones(before))
+    assert overlap > 0.8, f"the animal moved out of its pose (bone pixels overlap {overlap:.2f})"
+    page.context.close()
+
+
 def test_travelling_view_follows_the_animal_or_shows_the_track(browser, server, artifacts_dir):
     page = _open(browser, server)
     _pause(page)  # at a quarter of the stride: the track puts the animal well away from home

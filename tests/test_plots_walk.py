@@ -211,40 +211,43 @@ def test_gif_frame_delays_play_the_cycle_in_real_time(motions, tmp_path):
     assert sorted(q.name for q in tmp_path.iterdir()) == ["h25.gif", "h30.gif", "h50.gif"]
 
 
-@pytest.mark.skipif(shutil.which("ffmpeg") is None and not Path("/usr/bin/ffmpeg").exists(),
-                    reason="no ffmpeg on this machine")
+needs_ffmpeg = pytest.mark.skipif(shutil.which("ffmpeg") is None and not Path("/usr/bin/ffmpeg").exists(),
+                                  reason="no ffmpeg on this machine")
+
+
+def _probe_video(path: Path, entries: str) -> list[str]:
+    """ffprobe's values of ``entries`` (e.g. "r_frame_rate,nb_read_frames") for the first
+    video stream of ``path``, in ffprobe's own field order, frames counted by decoding;
+    skips the test without ffprobe."""
+    ffprobe = shutil.which("ffprobe") or "/usr/bin/ffprobe"
+    if not Path(ffprobe).exists():
+        pytest.skip("no ffprobe")
+    res = subprocess.run([ffprobe, "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
+                          f"stream={entries}", "-of", "csv=p=0", str(path)],
+                         capture_output=True, text=True, check=True)
+    return res.stdout.strip().split(",")
+
+
+@needs_ffmpeg
 def test_mp4_preview(motions, artifacts_dir):
     m = motions["horse"]
     out = artifacts_dir / "walk"
     out.mkdir(exist_ok=True)
     path = save_preview(m, out / "preview_horse.mp4", cycles=2)
     assert path.stat().st_size > 10_000
-    ffprobe = shutil.which("ffprobe") or "/usr/bin/ffprobe"
-    if not Path(ffprobe).exists():
-        pytest.skip("no ffprobe")
-    res = subprocess.run([ffprobe, "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
-                          "stream=codec_name,width,height,nb_read_frames", "-of", "csv=p=0", str(path)],
-                         capture_output=True, text=True, check=True)
-    codec, w, h, frames = res.stdout.strip().split(",")
+    codec, w, h, frames = _probe_video(path, "codec_name,width,height,nb_read_frames")
     assert codec == "h264"
     assert int(w) % 2 == 0 and int(h) % 2 == 0
     assert int(frames) == 2 * m.n_frames
     _no_temp_files(out)
 
 
-@pytest.mark.skipif(shutil.which("ffmpeg") is None and not Path("/usr/bin/ffmpeg").exists(),
-                    reason="no ffmpeg on this machine")
+@needs_ffmpeg
 def test_mp4_of_a_high_rate_motion_defaults_to_60_fps(motions, tmp_path):
     """A 240 fps motion (for analysis) previews at 60 fps, not as a 240 fps video."""
     m = motions["cat"].resampled(240)
     path = save_preview(m, tmp_path / "cat.mp4", human=False)
-    ffprobe = shutil.which("ffprobe") or "/usr/bin/ffprobe"
-    if not Path(ffprobe).exists():
-        pytest.skip("no ffprobe")
-    res = subprocess.run([ffprobe, "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
-                          "stream=nb_read_frames,r_frame_rate", "-of", "csv=p=0", str(path)],
-                         capture_output=True, text=True, check=True)
-    rate, frames = res.stdout.strip().split(",")
+    rate, frames = _probe_video(path, "r_frame_rate,nb_read_frames")
     assert int(frames) == max(2, round(60 * m.period))
     num, den = (float(x) for x in rate.split("/"))
     assert num / den == pytest.approx(int(frames) / m.period, rel=1e-3)

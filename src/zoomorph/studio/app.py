@@ -183,9 +183,9 @@ class Tab:
                 self.human.position = (human_x, human_y, 0.0)
                 for j in range(len(JOINTS)):
                     b = mesh.bones[j]
-                    if resend:  # an other value first, in the same update: the page ends at the pose
-                        b.wxyz = -q[j] if np.allclose(b.wxyz, q[j]) else q[j]
-                        b.position = pos[j] + 1.0 if np.allclose(b.position, pos[j]) else pos[j]
+                    if resend:  # another value first (same rotation, shifted point) in the same
+                        b.wxyz = -q[j]  # atomic update, so both writes below are sent; the
+                        b.position = pos[j] + 1.0  # page ends at the pose
                     b.wxyz = q[j]
                     b.position = pos[j]
                 for f, foot in enumerate(_FOOT_ORDER):

@@ -96,7 +96,7 @@ def bench_batch(n, repeat=3):
         walk_batch(sks, fps=60)
         t_fresh.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        walk_batch(sks, fps=60, out=prev)
+        prev = walk_batch(sks, fps=60, out=prev)  # the earlier batch is spent: keep the new one
         t_reuse.append(time.perf_counter() - t0)
         gen_t = prev.generator
         tt = prev.result.times

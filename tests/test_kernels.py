@@ -151,3 +151,22 @@ def test_parallel_kernels_are_parallel_builds_of_their_own():
         assert par.targetoptions.get("parallel") and not serial.targetoptions.get("parallel")
         assert par.py_func.__qualname__ != serial.py_func.__qualname__
         assert par.py_func.__code__.co_code == serial.py_func.__code__.co_code  # same kernel
+
+
+def test_borrowed_array_is_the_same_data_without_ownership():
+    """_borrowed gives a view of the same memory (reads and writes go through) whose meminfo is
+    empty, so handing it to helpers costs no reference counting; the owner keeps it alive."""
+    from numba import njit
+
+    @njit
+    def fill_through_borrowed(a):
+        v = kernels._borrowed(a)
+        for i in range(v.shape[0]):
+            for j in range(v.shape[1]):
+                v[i, j] = v[i, j] * 2.0 + i
+        return v.shape[0] * v.shape[1], v[1, 2]
+
+    a = np.arange(12.0).reshape(3, 4)
+    n, x = fill_through_borrowed(a)
+    assert n == 12 and x == 6.0 * 2 + 1
+    np.testing.assert_array_equal(a, np.arange(12.0).reshape(3, 4) * 2.0 + np.arange(3)[:, None])

@@ -18,9 +18,11 @@ limb 0 = hind, 1 = fore):
 * ``offs`` (B, 5, S, 3): hip from sacrum, scapula_end from spine, shoulder from
   scapula_end, heel (hind), heel (fore) from the tip;
 * ``sc`` (B, NSC) scalars (column indices below);
-* interpolants: ``bx`` (B, 4), ``bc`` (B, 4, 3, 4) pelvis z / roll / head z; ``nx`` (B, 4),
-  ``nc`` (B, 4, 4) neck; ``sx`` (B, S, 3), ``scc`` (B, S, 3, 4) scapulae; ``fx`` (B, 2, 2, S,
-  KF), ``fc`` (B, 2, 2, S, KF, 4) foot angles (limb, alpha/beta), ``fk`` (2, 2) key counts.
+* interpolants as rows of knots ``x[row, :K]`` and cubics ``c[row, k, 0:4]``: ``bx`` (B, 4)
+  with ``bc`` (B * 4, 3, 4), row 4 b + k holding pelvis z / roll / head z on interval k;
+  ``nx`` (B, 4), ``nc`` (B, 4, 4) neck; ``sx`` (B * S, 3), ``scc`` (B * S, 3, 4) scapulae,
+  row 2 b + side; ``fx`` (B * 8, KF), ``fc`` (B * 8, KF, 4) foot angles, row
+  8 b + 4 limb + 2 which (0 alpha, 1 beta) + side; ``fk`` (2, 2) key counts (limb, which).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import types
 
 import numpy as np
 from numba import njit, prange
+from numba.extending import intrinsic
 
 from zoomorph.skeleton.topology import JOINT, JOINT_PARENTS, JOINTS
 
@@ -74,6 +77,24 @@ LOCAL_IDENTITY = np.array([n == "root" or (n in _SHARE and (JOINT_PARENTS[JOINT[
 assert all(p < j for j, p in enumerate(JOINT_PARENTS)), "joints must come after their parents"
 
 _jit = njit(cache=True, fastmath=False, error_model="numpy")
+
+
+@intrinsic
+def _borrowed(typingctx, ary):
+    """The array ``ary`` without its reference count (the same view with no meminfo).
+
+    numba increments and decrements (atomically) the count of every array argument of every
+    helper call it cannot prune: in the probe that took a third of the time, and the threads
+    of the parallel kernels contend for the counts of the same arrays. Helpers handed a
+    borrowed array skip it. Valid only while ``ary`` lives: each kernel borrows its own
+    arguments once per animal and hands the borrowed arrays down."""
+    def codegen(context, builder, sig, args):
+        src = context.make_array(sig.args[0])(context, builder, value=args[0])
+        dst = context.make_array(sig.return_type)(context, builder)
+        context.populate_array(dst, data=src.data, shape=src.shape, strides=src.strides, itemsize=src.itemsize,
+                               meminfo=None)
+        return dst._getvalue()
+    return ary(ary), codegen
 
 
 # =========================================================================== small vector maths
@@ -173,6 +194,27 @@ def _v(a, i):
     return (a[i, 0], a[i, 1], a[i, 2])
 
 
+# Element access by full index, never through a sub-array: a view (``rest[b]``) costs an
+# atomic increment and decrement of the array's reference count, which took a third of the
+# probe's time (and is contended between threads in the parallel kernels).
+@_jit
+def _v2(a, i, j):
+    """a[i, j] of a (.., .., 3) array as a 3-vector."""
+    return (a[i, j, 0], a[i, j, 1], a[i, j, 2])
+
+
+@_jit
+def _v3(a, i, j, k):
+    """a[i, j, k] of a (.., .., .., 3) array as a 3-vector."""
+    return (a[i, j, k, 0], a[i, j, k, 1], a[i, j, k, 2])
+
+
+@_jit
+def _lens(L, b, limb):
+    """Bone lengths L[b, limb] as a 5-tuple."""
+    return (L[b, limb, 0], L[b, limb, 1], L[b, limb, 2], L[b, limb, 3], L[b, limb, 4])
+
+
 @_jit
 def _below(d):
     return math.atan2(-d[2], d[1])
@@ -202,24 +244,25 @@ def _smooth(s):
 
 
 @_jit
-def _knot(x, K, u):
-    """Interval k and local s of phase u for periodic knots x[:K] (as PeriodicPchip)."""
+def _knot(x, r, K, u):
+    """Interval k and local s of phase u for the periodic knots x[r, :K] (as PeriodicPchip)."""
     u = np.mod(u, 1.0)
     k = -1
     for i in range(K):
-        if u >= x[i]:
+        if u >= x[r, i]:
             k += 1
     if k < 0:
         k = K - 1
-    x0 = x[k]
-    h = (x[k + 1] if k < K - 1 else x[0] + 1.0) - x[k]
+    x0 = x[r, k]
+    h = (x[r, k + 1] if k < K - 1 else x[r, 0] + 1.0) - x0
     uu = u + 1.0 if u < x0 else u
     return k, (uu - x0) / h
 
 
 @_jit
-def _cubic(c, s):
-    return c[0] + s * (c[1] + s * (c[2] + s * c[3]))
+def _cubic(c, r, k, s):
+    """The cubic c[r, k] (coefficients c0..c3) at s."""
+    return c[r, k, 0] + s * (c[r, k, 1] + s * (c[r, k, 2] + s * c[r, k, 3]))
 
 
 @_jit
@@ -275,13 +318,13 @@ def _path4(s, y0, y1, y2, y3, k1, k2, m0, m3):
 def _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc):
     """Body state at phase u: sacrum, spine, neck (points), R_trunk, R_pelvis, R_neck, R_head,
     scapula offsets (l, r)."""
-    k, s = _knot(bx[b], 4, u)
-    pz = _cubic(bc[b, k, 0], s)
-    roll = _cubic(bc[b, k, 1], s)
-    hz = _cubic(bc[b, k, 2], s)
-    k, s = _knot(nx[b], 4, u)
-    nz = _cubic(nc[b, k], s)
-    sac0, spine0, neck0, head0 = _v(rest[b], J_SACRUM), _v(rest[b], J_SPINE), _v(rest[b], J_NECK), _v(rest[b], J_HEAD)
+    k, s = _knot(bx, b, 4, u)
+    pz = _cubic(bc, 4 * b + k, 0, s)
+    roll = _cubic(bc, 4 * b + k, 1, s)
+    hz = _cubic(bc, 4 * b + k, 2, s)
+    k, s = _knot(nx, b, 4, u)
+    nz = _cubic(nc, b, k, s)
+    sac0, spine0, neck0, head0 = _v2(rest, b, J_SACRUM), _v2(rest, b, J_SPINE), _v2(rest, b, J_NECK), _v2(rest, b, J_HEAD)
     off_neck = _sub(neck0, sac0)
     R_tr = _rx_cs(_pitch_cs(off_neck[1], off_neck[2], (neck0[2] - sac0[2]) + nz - pz))
     R_pe = _mm(R_tr, _ry(roll))
@@ -291,10 +334,10 @@ def _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc):
     cerv = _sub(head0, neck0)
     R_neck = _rx_cs(_pitch_cs(cerv[1], cerv[2], head0[2] + hz - neck[2]))
     R_head = _mm(R_neck, _rx_cs((sc[b, HP_COS], sc[b, HP_SIN])))
-    k, s = _knot(sx[b, 0], 3, u)
-    so_l = _cubic(scc[b, 0, k], s)
-    k, s = _knot(sx[b, 1], 3, u)
-    so_r = _cubic(scc[b, 1, k], s)
+    k, s = _knot(sx, 2 * b, 3, u)
+    so_l = _cubic(scc, 2 * b, k, s)
+    k, s = _knot(sx, 2 * b + 1, 3, u)
+    so_r = _cubic(scc, 2 * b + 1, k, s)
     return sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r
 
 
@@ -335,7 +378,7 @@ def _target(b, limb, side, w, sc, offs):
     pitch = hp * f
     tgt = (x, y, z)
     if hp > 0:
-        heel = _add(tgt, _v(offs[b, 3 + limb], side))
+        heel = _add(tgt, _v3(offs, b, 3 + limb, side))
         tgt = _add(heel, _mv(_rx(pitch), _sub(tgt, heel)))
     pivot = 1 if (pitch > 0 and w < FLAT_AT * d) else 0
     return tgt, pitch, pivot
@@ -354,8 +397,9 @@ def _foot(b, limb, side, u, sc, offs, fx, fc, fk):
 
 @_jit
 def _foot_angle(b, limb, which, side, w, fx, fc, fk):
-    k, s = _knot(fx[b, limb, which, side], fk[limb, which], w)
-    return _cubic(fc[b, limb, which, side, k], s)
+    r = 8 * b + 4 * limb + 2 * which + side
+    k, s = _knot(fx, r, fk[limb, which], w)
+    return _cubic(fc, r, k, s)
 
 
 # =========================================================================== IK
@@ -540,33 +584,33 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
 
 @_jit
 def _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, repair, width):
-    hip = _add(sac, _mv(R_pe, _v(offs[b, 0], side)))
-    pl = _mv(R_pe, _v(pole[b, 0], side))
-    knee, ankle, mtp, toe, beta, ok, goal = _hind_chain(hip, tgt, alpha, beta, L[b, 0], lat[b, 0, side, 0],
+    hip = _add(sac, _mv(R_pe, _v3(offs, b, 0, side)))
+    pl = _mv(R_pe, _v3(pole, b, 0, side))
+    knee, ankle, mtp, toe, beta, ok, goal = _hind_chain(hip, tgt, alpha, beta, _lens(L, b, 0), lat[b, 0, side, 0],
                                                         lat[b, 0, side, 1], pl, repair, sc[b, RB1], width)
     return hip, knee, ankle, mtp, toe, beta, ok, goal
 
 
 @_jit
 def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair, width):
-    o = _v(offs[b, 1], side)
+    o = _v3(offs, b, 1, side)
     scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
-    return (scap,) + _fore_chain(scap, R_tr, tgt, alpha, beta, L[b, 1], lat[b, 1, side, 0], lat[b, 1, side, 1],
-                                 _v(pole[b, 1], side), _v(offs[b, 2], side), sc[b, SWING_REST], sc[b, SCAP_SWING],
+    return (scap,) + _fore_chain(scap, R_tr, tgt, alpha, beta, _lens(L, b, 1), lat[b, 1, side, 0], lat[b, 1, side, 1],
+                                 _v3(pole, b, 1, side), _v3(offs, b, 2, side), sc[b, SWING_REST], sc[b, SCAP_SWING],
                                  repair, width)
 
 
 # =========================================================================== rotations
 @_jit
-def _align(fr, a, b_, lat):
-    """World rotation taking the rest bone frame ``fr`` (rows e1, e2, e3) to the bone a->b_."""
+def _align(frames, b, j, a, b_, lat):
+    """World rotation taking the rest bone frame ``frames[b, j]`` (rows e1, e2, e3) to the bone a->b_."""
     e1 = _unit(_sub(b_, a))
     le = _dot(lat, e1)
     e2 = _unit((lat[0] - le * e1[0], lat[1] - le * e1[1], lat[2] - le * e1[2]))
     e3 = _cross(e1, e2)
-    r1 = (fr[0, 0], fr[0, 1], fr[0, 2])
-    r2 = (fr[1, 0], fr[1, 1], fr[1, 2])
-    r3 = (fr[2, 0], fr[2, 1], fr[2, 2])
+    r1 = _v3(frames, b, j, 0)
+    r2 = _v3(frames, b, j, 1)
+    r3 = _v3(frames, b, j, 2)
     return (e1[0] * r1[0] + e2[0] * r2[0] + e3[0] * r3[0], e1[0] * r1[1] + e2[0] * r2[1] + e3[0] * r3[1],
             e1[0] * r1[2] + e2[0] * r2[2] + e3[0] * r3[2],
             e1[1] * r1[0] + e2[1] * r2[0] + e3[1] * r3[0], e1[1] * r1[1] + e2[1] * r2[1] + e3[1] * r3[1],
@@ -636,9 +680,9 @@ def _put3(a, b, f, j, v):
 
 
 @_jit
-def _off(r, i, j):
-    """Rest offset from joint i to joint j."""
-    return (r[j, 0] - r[i, 0], r[j, 1] - r[i, 1], r[j, 2] - r[i, 2])
+def _off(rest, b, i, j):
+    """Rest offset of animal b from joint i to joint j."""
+    return (rest[b, j, 0] - rest[b, i, 0], rest[b, j, 1] - rest[b, i, 1], rest[b, j, 2] - rest[b, i, 2])
 
 
 @_jit
@@ -656,104 +700,116 @@ def _putR(Rw, j, R):
 def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
              pos, q_local, q_world, t_local, contacts, targets, reachable, pivot):
     """Poses at times t (B, F): fills the output arrays (WalkResult's fields) in place."""
-    B, F = t.shape
-    for b in prange(B):
-        Rw = np.empty((J, 9))
-        for f in range(F):
-            tt = t[b, f]
-            u = np.mod(tt * sc[b, CADENCE], 1.0)
-            sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
-            P = pos[b, f]
-            rb = rest[b]
-            head = _add(neck, _mv(R_neck, _off(rb, J_NECK, J_HEAD)))
-            tail = _add(sac, _mv(R_tr, _off(rb, J_SACRUM, J_TAIL)))
-            ss = _add(spine, _mv(R_tr, _off(rb, J_SPINE, J_STS)))
-            I3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-            _put(P[J_ROOT], (0.0, 0.0, 0.0))
-            _putR(Rw, J_ROOT, I3)
-            _put(P[J_SACRUM], sac)
-            _putR(Rw, J_SACRUM, R_tr)
-            _put(P[J_PELVIS], sac)
-            _putR(Rw, J_PELVIS, R_pe)
-            _put(P[J_SPINE], spine)
-            _putR(Rw, J_SPINE, R_tr)
-            _put(P[J_NECK], neck)
-            _putR(Rw, J_NECK, R_neck)
-            _put(P[J_HEAD], head)
-            _putR(Rw, J_HEAD, R_head)
-            _put(P[J_BRAIN], _add(head, _mv(R_head, _off(rb, J_HEAD, J_BRAIN))))
-            _putR(Rw, J_BRAIN, R_head)
-            _put(P[J_SNOUT], _add(head, _mv(R_head, _off(rb, J_HEAD, J_SNOUT))))
-            _putR(Rw, J_SNOUT, R_head)
-            _put(P[J_TAIL], tail)
-            _putR(Rw, J_TAIL, R_tr)
-            _put(P[J_TAIL_END], _add(tail, _mv(R_tr, _off(rb, J_TAIL, J_TAIL_END))))
-            _putR(Rw, J_TAIL_END, R_tr)
-            _put(P[J_STS], ss)
-            _putR(Rw, J_STS, R_tr)
-            _put(P[J_STE], _add(ss, _mv(R_tr, _off(rb, J_STS, J_STE))))
-            _putR(Rw, J_STE, R_tr)
-            d = sc[b, DUTY]
-            xw = (1.0, 0.0, 0.0)
-            for limb in range(2):
-                girdle = (R_pe[0], R_pe[3], R_pe[6]) if limb == 0 else (R_tr[0], R_tr[3], R_tr[6])
-                for side in range(2):
-                    foot = 2 * limb + side
-                    w, tgt, pv, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
-                    contacts[b, f, foot] = w < d
-                    _put(targets[b, f, foot], tgt)
-                    pivot[b, f, foot] = pv
-                    width = sc[b, SOFT_H + limb] * _window(w, d)
-                    if limb == 0:
-                        idx = HIND_IDX[side]
-                        hip, knee, ankle, mtp, toe, _, ok, _ = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L,
-                                                                          lat, pole, offs, True, width)
-                        pts = (hip, knee, ankle, mtp, toe)
-                        for i in range(5):
-                            _put(P[idx[i]], pts[i])
-                        for i in range(4):
-                            _putR(Rw, idx[i], _align(frames[b, idx[i]], pts[i], pts[i + 1], girdle if i < 2 else xw))
-                        _putR(Rw, idx[4], _align(frames[b, idx[3]], mtp, toe, xw))
-                    else:
-                        idx = FORE_IDX[side]
-                        so = so_l if side == 0 else so_r
-                        scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
-                                                                              beta, sc, L, lat, pole, offs, True,
-                                                                              width)
-                        pts = (scap, sh, el, wr, mc, tp)
-                        for i in range(6):
-                            _put(P[idx[i]], pts[i])
-                        _putR(Rw, idx[0], R_scap)
-                        for i in range(1, 5):
-                            _putR(Rw, idx[i], _align(frames[b, idx[i]], pts[i], pts[i + 1], girdle if i < 3 else xw))
-                        _putR(Rw, idx[5], _align(frames[b, idx[4]], mc, tp, xw))
-                    reachable[b, f, foot] = ok
-            # Travel, then local rotations / translations and quaternions.
-            dy = sc[b, SPEED] * tt if travel else 0.0
-            for j in range(J):
-                P[j, 1] += dy
-            for foot in range(4):
-                targets[b, f, foot, 1] += dy
-            for j in range(J):
-                src = SAME_WORLD[j]
-                if src >= 0:
-                    qw = (q_world[b, f, src, 0], q_world[b, f, src, 1], q_world[b, f, src, 2], q_world[b, f, src, 3])
+    for b in prange(t.shape[0]):
+        _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
+                         pos, q_local, q_world, t_local, contacts, targets, reachable, pivot, np.empty((J, 9)))
+
+
+@_jit
+def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
+                     pos, q_local, q_world, t_local, contacts, targets, reachable, pivot, Rw):
+    """Animal b's frames of :func:`_evaluate`; Rw (J, 9) scratch for the world rotations (the
+    caller's, so that borrowing it here is safe)."""
+    rest, frames, L, lat, pole, offs, sc = (_borrowed(rest), _borrowed(frames), _borrowed(L), _borrowed(lat),
+                                            _borrowed(pole), _borrowed(offs), _borrowed(sc))
+    bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
+    fx, fc, fk, pos, targets = _borrowed(fx), _borrowed(fc), _borrowed(fk), _borrowed(pos), _borrowed(targets)
+    q_local, q_world, t_local, Rw = _borrowed(q_local), _borrowed(q_world), _borrowed(t_local), _borrowed(Rw)
+    for f in range(t.shape[1]):
+        tt = t[b, f]
+        u = np.mod(tt * sc[b, CADENCE], 1.0)
+        sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+        head = _add(neck, _mv(R_neck, _off(rest, b, J_NECK, J_HEAD)))
+        tail = _add(sac, _mv(R_tr, _off(rest, b, J_SACRUM, J_TAIL)))
+        ss = _add(spine, _mv(R_tr, _off(rest, b, J_SPINE, J_STS)))
+        I3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        _put3(pos, b, f, J_ROOT, (0.0, 0.0, 0.0))
+        _putR(Rw, J_ROOT, I3)
+        _put3(pos, b, f, J_SACRUM, sac)
+        _putR(Rw, J_SACRUM, R_tr)
+        _put3(pos, b, f, J_PELVIS, sac)
+        _putR(Rw, J_PELVIS, R_pe)
+        _put3(pos, b, f, J_SPINE, spine)
+        _putR(Rw, J_SPINE, R_tr)
+        _put3(pos, b, f, J_NECK, neck)
+        _putR(Rw, J_NECK, R_neck)
+        _put3(pos, b, f, J_HEAD, head)
+        _putR(Rw, J_HEAD, R_head)
+        _put3(pos, b, f, J_BRAIN, _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_BRAIN))))
+        _putR(Rw, J_BRAIN, R_head)
+        _put3(pos, b, f, J_SNOUT, _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_SNOUT))))
+        _putR(Rw, J_SNOUT, R_head)
+        _put3(pos, b, f, J_TAIL, tail)
+        _putR(Rw, J_TAIL, R_tr)
+        _put3(pos, b, f, J_TAIL_END, _add(tail, _mv(R_tr, _off(rest, b, J_TAIL, J_TAIL_END))))
+        _putR(Rw, J_TAIL_END, R_tr)
+        _put3(pos, b, f, J_STS, ss)
+        _putR(Rw, J_STS, R_tr)
+        _put3(pos, b, f, J_STE, _add(ss, _mv(R_tr, _off(rest, b, J_STS, J_STE))))
+        _putR(Rw, J_STE, R_tr)
+        d = sc[b, DUTY]
+        xw = (1.0, 0.0, 0.0)
+        for limb in range(2):
+            girdle = (R_pe[0], R_pe[3], R_pe[6]) if limb == 0 else (R_tr[0], R_tr[3], R_tr[6])
+            for side in range(2):
+                foot = 2 * limb + side
+                w, tgt, pv, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
+                contacts[b, f, foot] = w < d
+                _put3(targets, b, f, foot, tgt)
+                pivot[b, f, foot] = pv
+                width = sc[b, SOFT_H + limb] * _window(w, d)
+                if limb == 0:
+                    hip, knee, ankle, mtp, toe, _, ok, _ = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L,
+                                                                      lat, pole, offs, True, width)
+                    pts = (hip, knee, ankle, mtp, toe)
+                    for i in range(5):
+                        _put3(pos, b, f, HIND_IDX[side, i], pts[i])
+                    for i in range(4):
+                        j = HIND_IDX[side, i]
+                        _putR(Rw, j, _align(frames, b, j, pts[i], pts[i + 1], girdle if i < 2 else xw))
+                    j = HIND_IDX[side, 3]
+                    _putR(Rw, HIND_IDX[side, 4], _align(frames, b, j, mtp, toe, xw))
                 else:
-                    qw = _quat((Rw[j, 0], Rw[j, 1], Rw[j, 2], Rw[j, 3], Rw[j, 4], Rw[j, 5], Rw[j, 6], Rw[j, 7],
-                                Rw[j, 8]))
-                _put4(q_world, b, f, j, qw)
-                p_ = PARENTS[j]
-                if p_ < 0:
-                    _put4(q_local, b, f, j, qw)
-                    _put3(t_local, b, f, j, _v(P, j))
-                    continue
-                if LOCAL_IDENTITY[j]:
-                    _put4(q_local, b, f, j, (0.0, 0.0, 0.0, 1.0))
-                else:
-                    qp = (q_world[b, f, p_, 0], q_world[b, f, p_, 1], q_world[b, f, p_, 2], q_world[b, f, p_, 3])
-                    _put4(q_local, b, f, j, _qlocal(qp, qw))
-                Rp = (Rw[p_, 0], Rw[p_, 1], Rw[p_, 2], Rw[p_, 3], Rw[p_, 4], Rw[p_, 5], Rw[p_, 6], Rw[p_, 7], Rw[p_, 8])
-                _put3(t_local, b, f, j, _mtv(Rp, _sub(_v(P, j), _v(P, p_))))
+                    so = so_l if side == 0 else so_r
+                    scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
+                                                                          beta, sc, L, lat, pole, offs, True,
+                                                                          width)
+                    pts = (scap, sh, el, wr, mc, tp)
+                    for i in range(6):
+                        _put3(pos, b, f, FORE_IDX[side, i], pts[i])
+                    _putR(Rw, FORE_IDX[side, 0], R_scap)
+                    for i in range(1, 5):
+                        j = FORE_IDX[side, i]
+                        _putR(Rw, j, _align(frames, b, j, pts[i], pts[i + 1], girdle if i < 3 else xw))
+                    j = FORE_IDX[side, 4]
+                    _putR(Rw, FORE_IDX[side, 5], _align(frames, b, j, mc, tp, xw))
+                reachable[b, f, foot] = ok
+        # Travel, then local rotations / translations and quaternions.
+        dy = sc[b, SPEED] * tt if travel else 0.0
+        for j in range(J):
+            pos[b, f, j, 1] += dy
+        for foot in range(4):
+            targets[b, f, foot, 1] += dy
+        for j in range(J):
+            src = SAME_WORLD[j]
+            if src >= 0:
+                qw = (q_world[b, f, src, 0], q_world[b, f, src, 1], q_world[b, f, src, 2], q_world[b, f, src, 3])
+            else:
+                qw = _quat((Rw[j, 0], Rw[j, 1], Rw[j, 2], Rw[j, 3], Rw[j, 4], Rw[j, 5], Rw[j, 6], Rw[j, 7],
+                            Rw[j, 8]))
+            _put4(q_world, b, f, j, qw)
+            p_ = PARENTS[j]
+            if p_ < 0:
+                _put4(q_local, b, f, j, qw)
+                _put3(t_local, b, f, j, _v3(pos, b, f, j))
+                continue
+            if LOCAL_IDENTITY[j]:
+                _put4(q_local, b, f, j, (0.0, 0.0, 0.0, 1.0))
+            else:
+                qp = (q_world[b, f, p_, 0], q_world[b, f, p_, 1], q_world[b, f, p_, 2], q_world[b, f, p_, 3])
+                _put4(q_local, b, f, j, _qlocal(qp, qw))
+            Rp = (Rw[p_, 0], Rw[p_, 1], Rw[p_, 2], Rw[p_, 3], Rw[p_, 4], Rw[p_, 5], Rw[p_, 6], Rw[p_, 7], Rw[p_, 8])
+            _put3(t_local, b, f, j, _mtv(Rp, _sub(_v3(pos, b, f, j), _v3(pos, b, f, p_))))
 
 
 def _probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, need, low):
@@ -764,15 +820,25 @@ def _probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc
     out of reach at some phase even after the per-frame repair; low (A,) the lowest point of
     the skull."""
     for i in prange(sel.shape[0]):
-        b = sel[i]
-        nh, nf, hh, hf, lo = -np.inf, -np.inf, 0.0, 0.0, np.inf
-        for k in range(n):
-            r = _probe_at(b, k / n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk)
-            nh, nf = max(nh, r[0], r[1]), max(nf, r[2], r[3])
-            lo = min(lo, r[4])
-            hh, hf = max(hh, r[5], r[6]), max(hf, r[7], r[8])
+        nh, nf, hh, hf, lo = _probe_animal(sel[i], n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk)
         need[i, 0], need[i, 1], need[i, 2], need[i, 3] = nh, nf, hh, hf
         low[i] = lo
+
+
+@_jit
+def _probe_animal(b, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
+    """Animal b's row of :func:`_probe`: needs (hind, fore), out-of-reach flags (hind, fore), low point."""
+    rest, L, lat, pole, offs, sc = (_borrowed(rest), _borrowed(L), _borrowed(lat), _borrowed(pole), _borrowed(offs),
+                                    _borrowed(sc))
+    bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
+    fx, fc, fk = _borrowed(fx), _borrowed(fc), _borrowed(fk)
+    nh, nf, hh, hf, lo = -np.inf, -np.inf, 0.0, 0.0, np.inf
+    for k in range(n):
+        r = _probe_at(b, k / n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk)
+        nh, nf = max(nh, r[0], r[1]), max(nf, r[2], r[3])
+        lo = min(lo, r[4])
+        hh, hf = max(hh, r[5], r[6]), max(hf, r[7], r[8])
+    return nh, nf, hh, hf, lo
 
 
 @_jit
@@ -780,10 +846,9 @@ def _probe_at(b, u, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, f
     """At phase u: the girdle drop each foot needs (FEET order), the skull's low point, and for
     each foot 1.0 where it is out of reach even after the per-frame repair (else 0.0)."""
     sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
-    rb = rest[b]
-    head = _add(neck, _mv(R_neck, _off(rb, J_NECK, J_HEAD)))
-    lo = min(head[2], _add(head, _mv(R_head, _off(rb, J_HEAD, J_BRAIN)))[2])
-    lo = min(lo, _add(head, _mv(R_head, _off(rb, J_HEAD, J_SNOUT)))[2])
+    head = _add(neck, _mv(R_neck, _off(rest, b, J_NECK, J_HEAD)))
+    lo = min(head[2], _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_BRAIN)))[2])
+    lo = min(lo, _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_SNOUT)))[2])
     n0, x0 = _probe_foot(b, 0, 0, u, sac, R_pe, spine, R_tr, so_l, sc, L, lat, pole, offs, fx, fc, fk)
     n1, x1 = _probe_foot(b, 0, 1, u, sac, R_pe, spine, R_tr, so_r, sc, L, lat, pole, offs, fx, fc, fk)
     n2, x2 = _probe_foot(b, 1, 0, u, sac, R_pe, spine, R_tr, so_l, sc, L, lat, pole, offs, fx, fc, fk)
@@ -820,42 +885,52 @@ def _search_beta(limb, sel, wk, alpha, beta0, cand, order, rest, L, lat, pole, o
     the first feasible candidate in ``order`` (by |offset|, then index: argmin's tie rule); the
     contact key prices every candidate from its foot chain's end (cheap: no knee, no turns) and
     runs the full feasibility checks in increasing cost (then index) until one passes."""
-    C = cand.shape[0]
     for i in prange(sel.shape[0]):
-        b = sel[i]
-        cost = np.empty(C)
-        for side in range(2):
-            for key in range(2):
-                u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk[b, key], 1.0)
-                sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
-                so = so_l if side == 0 else so_r
-                tgt, _, _ = _target(b, limb, side, wk[b, key], sc, offs)
-                al = alpha[b, key]
-                chosen = beta0[b, key]
-                if key == 1:
-                    for c in order:
-                        be = beta0[b, key] + cand[c]
-                        if _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
-                            chosen = be
-                            break
-                else:
-                    for c in range(C):
-                        be = beta0[b, key] + cand[c]
-                        cost[c] = _contact_cost(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat,
-                                                pole, offs)
-                    for _ in range(C):
-                        best, c = np.inf, -1
-                        for cc in range(C):
-                            if cost[cc] < best:
-                                best, c = cost[cc], cc
-                        if c < 0:
-                            break
-                        be = beta0[b, key] + cand[c]
-                        if _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
-                            chosen = be
-                            break
-                        cost[c] = np.inf
-                out[b, side, key] = chosen
+        _search_beta_animal(sel[i], limb, wk, alpha, beta0, cand, order, rest, L, lat, pole, offs, sc, bx, bc, nx, nc,
+                            sx, scc, out)
+
+
+@_jit
+def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc,
+                        out):
+    """Animal b's keys of :func:`_search_beta`."""
+    rest, L, lat, pole, offs, sc = (_borrowed(rest), _borrowed(L), _borrowed(lat), _borrowed(pole), _borrowed(offs),
+                                    _borrowed(sc))
+    bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
+    C = cand.shape[0]
+    cost = np.empty(C)
+    for side in range(2):
+        for key in range(2):
+            u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk[b, key], 1.0)
+            sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+            so = so_l if side == 0 else so_r
+            tgt, _, _ = _target(b, limb, side, wk[b, key], sc, offs)
+            al = alpha[b, key]
+            chosen = beta0[b, key]
+            if key == 1:
+                for c in order:
+                    be = beta0[b, key] + cand[c]
+                    if _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
+                        chosen = be
+                        break
+            else:
+                for c in range(C):
+                    be = beta0[b, key] + cand[c]
+                    cost[c] = _contact_cost(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat,
+                                            pole, offs)
+                for _ in range(C):
+                    best, c = np.inf, -1
+                    for cc in range(C):
+                        if cost[cc] < best:
+                            best, c = cost[cc], cc
+                    if c < 0:
+                        break
+                    be = beta0[b, key] + cand[c]
+                    if _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
+                        chosen = be
+                        break
+                    cost[c] = np.inf
+            out[b, side, key] = chosen
 
 
 @_jit
@@ -865,22 +940,22 @@ def _contact_cost(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L,
     if not ((be > math.radians(1)) and (be < math.radians(179))):
         return np.inf
     if limb == 0:
-        hip = _add(sac, _mv(R_pe, _v(offs[b, 0], side)))
-        Lb = L[b, 0]
+        hip = _add(sac, _mv(R_pe, _v3(offs, b, 0, side)))
+        Lb = _lens(L, b, 0)
         mtp = _sub(tgt, _mul(_dir(al, lat[b, 0, side, 0]), Lb[3]))
         ankle = _two_bone_end(hip, _sub(mtp, _mul(_dir(be, lat[b, 0, side, 1]), Lb[2])), Lb[0], Lb[1])
         dist = _norm(_sub(ankle, hip))
         if not dist <= sc[b, LIM_H]:
             return np.inf
         return (dist - sc[b, TRI_H0]) ** 2 + (_norm(_sub(tgt, ankle)) - sc[b, TRI_H1]) ** 2
-    o = _v(offs[b, 1], side)
+    o = _v3(offs, b, 1, side)
     scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
-    Lb = L[b, 1]
+    Lb = _lens(L, b, 1)
     mcp = _sub(tgt, _mul(_dir(al, lat[b, 1, side, 0]), Lb[4]))
     wrist = _sub(mcp, _mul(_dir(be, lat[b, 1, side, 1]), Lb[3]))
     sw = _below(_mtv(R_tr, _sub(wrist, scap)))
     R_scap = _mm(R_tr, _rx(-sc[b, SCAP_SWING] * (sw - sc[b, SWING_REST])))
-    sh = _add(scap, _mv(R_scap, _v(offs[b, 2], side)))
+    sh = _add(scap, _mv(R_scap, _v3(offs, b, 2, side)))
     wr = _two_bone_end(sh, wrist, Lb[1], Lb[2])
     if not _norm(_sub(wr, sh)) <= sc[b, LIM_F]:
         return np.inf

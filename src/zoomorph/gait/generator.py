@@ -1020,9 +1020,11 @@ class WalkGenerator:
         self.pk = dict(rest=rest, frames=frames, L=L, lat=c(lat, float), pole=c(pole, float), offs=c(offs, float), sc=sc)
 
     def _pack_body(self) -> None:
-        c = np.ascontiguousarray
-        self.pk.update(bx=c(self.ip_body.x), bc=c(self.ip_body.coef), nx=c(self.ip_neck.x), nc=c(self.ip_neck.coef),
-                       sx=c(self.ip_scap.x), scc=c(self.ip_scap.coef))
+        # Rows of knots and cubics for the kernels (layout: gait/_kernels.py).
+        c, B = np.ascontiguousarray, self.B
+        self.pk.update(bx=c(self.ip_body.x), bc=c(self.ip_body.coef).reshape(B * 4, 3, 4), nx=c(self.ip_neck.x),
+                       nc=c(self.ip_neck.coef), sx=c(self.ip_scap.x).reshape(B * 2, 3),
+                       scc=c(self.ip_scap.coef).reshape(B * 2, 3, 4))
 
     def _pack_feet(self) -> None:
         KF = 6
@@ -1036,7 +1038,7 @@ class WalkGenerator:
                 fx[:, li, ai, :, :K] = ip.x
                 fc[:, li, ai, :, :K] = ip.coef
                 fk[li, ai] = K
-        self.pk.update(fx=fx, fc=fc, fk=fk)
+        self.pk.update(fx=fx.reshape(self.B * 8, KF), fc=fc.reshape(self.B * 8, KF, 4), fk=fk)
 
     # ------------------------------------------------------------------ helpers
     def _width(self, limb: str) -> np.ndarray:

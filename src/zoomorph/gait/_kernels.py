@@ -696,6 +696,13 @@ def _putR(Rw, j, R):
         Rw[j, i] = R[i]
 
 
+@_jit
+def _copyR(Rw, j, src):
+    """Row j of Rw = row src (a joint that turns with another, e.g. a tip with its bone)."""
+    for i in range(9):
+        Rw[j, i] = Rw[src, i]
+
+
 # =========================================================================== kernels
 def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
              pos, q_local, q_world, t_local, contacts, targets, reachable, pivot):
@@ -767,8 +774,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                     for i in range(4):
                         j = HIND_IDX[side, i]
                         _putR(Rw, j, _align(frames, b, j, pts[i], pts[i + 1], girdle if i < 2 else xw))
-                    j = HIND_IDX[side, 3]
-                    _putR(Rw, HIND_IDX[side, 4], _align(frames, b, j, mtp, toe, xw))
+                    _copyR(Rw, HIND_IDX[side, 4], HIND_IDX[side, 3])  # the toe tip turns with the toe
                 else:
                     so = so_l if side == 0 else so_r
                     scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
@@ -781,8 +787,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                     for i in range(1, 5):
                         j = FORE_IDX[side, i]
                         _putR(Rw, j, _align(frames, b, j, pts[i], pts[i + 1], girdle if i < 3 else xw))
-                    j = FORE_IDX[side, 4]
-                    _putR(Rw, FORE_IDX[side, 5], _align(frames, b, j, mc, tp, xw))
+                    _copyR(Rw, FORE_IDX[side, 5], FORE_IDX[side, 4])  # the fingertip turns with the finger
                 reachable[b, f, foot] = ok
         # Travel, then local rotations / translations and quaternions.
         dy = sc[b, SPEED] * tt if travel else 0.0

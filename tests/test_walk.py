@@ -528,3 +528,23 @@ def test_walk_params_batch_names_the_animal_a_speed_does_not_suit():
         walk_params_batch([zm.animal("horse"), zm.animal("rat")], speed=1.0)
     with pytest.raises(ZoomorphError, match=r"animal 0 \(rat\)"):
         walk_batch([zm.animal("rat")], speed=1.0)
+
+
+def test_reprs_are_one_line_summaries_not_array_dumps():
+    """In a REPL or notebook a motion, pose, batch or morphology space prints as one short line
+    (the dataclass default dumped every array: 36 kB for one horse walk)."""
+    from zoomorph.gait import walk_batch
+
+    m = zm.walk("horse", fps=30)
+    r = repr(m)
+    assert r.startswith("Motion('horse', ") and f"{m.n_frames} frames" in r and "reference 'horse'" in r
+    assert "\n" not in r and len(r) < 200
+    assert repr(m.pose) == f"Pose({m.n_frames} frames, t 0.000-{m.times[-1]:.3f} s, 34 joints)"
+    assert repr(m.at(0.25)).startswith("Pose(1 frame, t 0.250-0.250 s")
+    b = walk_batch(["cat", "dog", "wolf", "rat"], fps=30)
+    assert repr(b).startswith("Batch(4 animals [cat, dog, wolf, ...], ") and len(repr(b)) < 200
+    assert repr(walk_batch(["cat"], fps=30)).startswith("Batch(1 animal [cat], ")
+    walk_batch(["cat", "dog", "wolf", "rat"], fps=30, out=b)
+    assert "overwritten" in repr(b)
+    s = repr(zm.morphology_space())
+    assert s.startswith("MorphologySpace(") and "\n" not in s and len(s) < 200

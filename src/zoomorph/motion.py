@@ -48,6 +48,11 @@ class Pose:
     targets: np.ndarray
     pivot: np.ndarray
 
+    def __repr__(self) -> str:
+        t = self.times
+        span = f"t {t[0]:.3f}-{t[-1]:.3f} s" if t.size else "no times"
+        return f"Pose({t.size} frame{'s' if t.size != 1 else ''}, {span}, {self.positions.shape[-2]} joints)"
+
 
 def _times(times) -> np.ndarray:
     """Times (s) to evaluate at as a 1-D float array, or a ZoomorphError naming the problem
@@ -91,6 +96,12 @@ class Motion:
 
     joint_names = JOINTS
     parents = JOINT_PARENTS
+
+    def __repr__(self) -> str:
+        p = self.params
+        return (f"Motion({self.skeleton.name!r}, {self.n_frames} frames at {self.fps:.4g} fps, "
+                f"{p.speed:.3g} m/s, duty factor {p.duty_factor:.3g}, reference {self.reference!r}, "
+                f"{'travelling' if self.travel else 'in place'})")
 
     # ---------------------------------------------------------------- shortcuts
     @property

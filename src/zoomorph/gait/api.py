@@ -211,6 +211,13 @@ class Batch:
     def __len__(self) -> int:
         return len(self.skeletons)
 
+    def __repr__(self) -> str:
+        names = [s.name for s in self.skeletons[:3]] + (["..."] if len(self) > 3 else [])
+        state = ", overwritten" if self.overwritten else ""
+        n = len(self)
+        return (f"Batch({n} animal{'s' if n != 1 else ''} [{', '.join(names)}], {self.result.times.shape[1]} frames "
+                f"each, {'travelling' if self.travel else 'in place'}{state})")
+
     @property
     def lowered(self) -> np.ndarray:
         """``(B, 2)`` how far (m) pelvis and neck were carried lower than the transferred walk."""

@@ -114,6 +114,11 @@ class MorphologySpace:
     explained_variance_ratio: np.ndarray
     templates: tuple[Skeleton, ...]
 
+    def __repr__(self) -> str:
+        top = ", ".join(f"{100 * r:.0f}%" for r in self.explained_variance_ratio[:3])
+        return (f"MorphologySpace({len(self.names)} animals, {self.components.shape[0]} components of "
+                f"{self.components.shape[1]} features; first explain {top})")
+
     @classmethod
     def fit(cls, skeletons: Sequence[Skeleton]) -> "MorphologySpace":
         if len(skeletons) < 2:

@@ -195,8 +195,8 @@ def _v(a, i):
 
 
 # Element access by full index, never through a sub-array: a view (``rest[b]``) costs an
-# atomic increment and decrement of the array's reference count, which took a third of the
-# probe's time (and is contended between threads in the parallel kernels).
+# atomic increment and decrement of the array's reference count, as an array argument does
+# (see _borrowed).
 @_jit
 def _v2(a, i, j):
     """a[i, j] of a (.., .., 3) array as a 3-vector."""

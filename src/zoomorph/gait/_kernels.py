@@ -919,10 +919,10 @@ def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, po
                         chosen = be
                         break
             else:
+                top, base = _contact_base(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, L, lat, offs)
                 for c in range(C):
-                    be = beta0[b, key] + cand[c]
-                    cost[c] = _contact_cost(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat,
-                                            pole, offs)
+                    cost[c] = _contact_cost(b, limb, side, top, base, R_tr, tgt, beta0[b, key] + cand[c], sc, L, lat,
+                                            offs)
                 for _ in range(C):
                     best, c = np.inf, -1
                     for cc in range(C):
@@ -939,32 +939,40 @@ def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, po
 
 
 @_jit
-def _contact_cost(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
+def _contact_base(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, L, lat, offs):
+    """What every beta candidate of a contact key shares: the girdle point (hip / scapula_end)
+    and the joint the candidate bone turns about (MTP / MCP), placed from the tip by alpha."""
+    if limb == 0:
+        top = _add(sac, _mv(R_pe, _v3(offs, b, 0, side)))
+        return top, _sub(tgt, _mul(_dir(al, lat[b, 0, side, 0]), L[b, 0, 3]))
+    o = _v3(offs, b, 1, side)
+    top = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
+    return top, _sub(tgt, _mul(_dir(al, lat[b, 1, side, 0]), L[b, 1, 4]))
+
+
+@_jit
+def _contact_cost(b, limb, side, top, base, R_tr, tgt, be, sc, L, lat, offs):
     """Distance of a candidate's key triangle from the rest triangle, +inf where the reach or
-    the angle range already rule it out (the remaining checks need the knee / elbow)."""
+    the angle range already rule it out (the remaining checks need the knee / elbow); top and
+    base from :func:`_contact_base`."""
     if not ((be > math.radians(1)) and (be < math.radians(179))):
         return np.inf
     if limb == 0:
-        hip = _add(sac, _mv(R_pe, _v3(offs, b, 0, side)))
         Lb = _lens(L, b, 0)
-        mtp = _sub(tgt, _mul(_dir(al, lat[b, 0, side, 0]), Lb[3]))
-        ankle = _two_bone_end(hip, _sub(mtp, _mul(_dir(be, lat[b, 0, side, 1]), Lb[2])), Lb[0], Lb[1])
-        dist = _norm(_sub(ankle, hip))
+        ankle = _two_bone_end(top, _sub(base, _mul(_dir(be, lat[b, 0, side, 1]), Lb[2])), Lb[0], Lb[1])
+        dist = _norm(_sub(ankle, top))
         if not dist <= sc[b, LIM_H]:
             return np.inf
         return (dist - sc[b, TRI_H0]) ** 2 + (_norm(_sub(tgt, ankle)) - sc[b, TRI_H1]) ** 2
-    o = _v3(offs, b, 1, side)
-    scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
     Lb = _lens(L, b, 1)
-    mcp = _sub(tgt, _mul(_dir(al, lat[b, 1, side, 0]), Lb[4]))
-    wrist = _sub(mcp, _mul(_dir(be, lat[b, 1, side, 1]), Lb[3]))
-    sw = _below(_mtv(R_tr, _sub(wrist, scap)))
+    wrist = _sub(base, _mul(_dir(be, lat[b, 1, side, 1]), Lb[3]))
+    sw = _below(_mtv(R_tr, _sub(wrist, top)))
     R_scap = _mm(R_tr, _rx(-sc[b, SCAP_SWING] * (sw - sc[b, SWING_REST])))
-    sh = _add(scap, _mv(R_scap, _v3(offs, b, 2, side)))
+    sh = _add(top, _mv(R_scap, _v3(offs, b, 2, side)))
     wr = _two_bone_end(sh, wrist, Lb[1], Lb[2])
     if not _norm(_sub(wr, sh)) <= sc[b, LIM_F]:
         return np.inf
-    return (_norm(_sub(wr, scap)) - sc[b, TRI_F0]) ** 2 + (_norm(_sub(tgt, wr)) - sc[b, TRI_F1]) ** 2
+    return (_norm(_sub(wr, top)) - sc[b, TRI_F0]) ** 2 + (_norm(_sub(tgt, wr)) - sc[b, TRI_F1]) ** 2
 
 
 @_jit

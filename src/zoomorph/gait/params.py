@@ -128,23 +128,20 @@ class WalkParams:
     # -------------------------------------------------------------- checks and files
     def problems(self) -> list[Problem]:
         P: list[Problem] = []
-        for f in fields(self):
-            m = f.metadata
-            v = getattr(self, f.name)
-            if m["kind"] == NAME:
+        for name, key, kind, lo, hi, unit, optional in _CHECKS:
+            v = getattr(self, name)
+            if kind == NAME:
                 if not isinstance(v, str):
-                    P.append(Problem(f.name, v, "must be a string"))
+                    P.append(Problem(name, v, "must be a string"))
                 continue
-            if v is None and m["optional"]:
+            if v is None and optional:
                 continue
-            key = f.name + ("_deg" if m["kind"] == ANGLE else "")
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
                 P.append(Problem(key, v, "must be a finite number"))
                 continue
-            lo, hi = m["lo"], m["hi"]
             if not lo <= v <= hi:
-                conv = math.degrees if m["kind"] == ANGLE else (lambda x: x)
-                P.append(Problem(key, conv(v), f"must be within [{conv(lo):g}, {conv(hi):g}] {('deg' if m['kind'] == ANGLE else m['unit'])}".rstrip()))
+                conv = math.degrees if kind == ANGLE else (lambda x: x)
+                P.append(Problem(key, conv(v), f"must be within [{conv(lo):g}, {conv(hi):g}] {('deg' if kind == ANGLE else unit)}".rstrip()))
         if not P and self.froude > 1.0:
             P.append(Problem("speed", self.speed, f"gives Froude number {self.froude:.3g}: a walk needs Froude <= 1 "
                              "(the report: 0-0.8 walk, 0.3-3 trot)"))
@@ -208,6 +205,12 @@ class WalkParams:
         if P:
             raise ValidationError(P, source or "walk parameters")
         return replace(base, **kw)
+
+
+#: What :meth:`WalkParams.problems` checks per field, read once from the field metadata:
+#: (name, file key, kind, lo, hi, unit, optional).
+_CHECKS = tuple((f.name, f.name + ("_deg" if f.metadata["kind"] == ANGLE else ""), f.metadata["kind"], f.metadata["lo"],
+                 f.metadata["hi"], f.metadata["unit"], f.metadata["optional"]) for f in fields(WalkParams))
 
 
 def field_specs() -> list[dict[str, Any]]:

@@ -127,6 +127,44 @@ def test_tip_within_tolerance_is_on_the_ground():
     assert problems_skeleton(sk.with_locations(toe_tip=[t[0], t[1], 0.0009])) == []
 
 
+@pytest.mark.parametrize("hip_z", [10.5, 0.005])
+def test_hip_height_outside_what_walks(tmp_path, hip_z):
+    """A rest pose whose hip height zoomorph cannot walk (above 10 m, below 1 cm) is refused
+    when it is read, naming the hip, not later as a walk-parameter error."""
+    d = good()
+    scale = hip_z / d["locations"]["hip"][2]
+    for n, v in d["locations"].items():
+        d["locations"][n] = [c * scale for c in v]
+    d["sizes"] = {k: v * scale for k, v in d["sizes"].items()}
+    d["mass_kg"] = d["mass_kg"] * scale**3
+    p = problem(load_bad(tmp_path, d), "locations.hip", "hip height", "[0.01, 10] m")
+    assert p.value == pytest.approx(hip_z)
+
+
+def test_hip_height_range_is_the_walk_range():
+    from zoomorph.gait.params import WalkParams
+    from zoomorph.skeleton.validate import HIP_HEIGHT_RANGE
+
+    m = WalkParams.__dataclass_fields__["hip_height"].metadata
+    assert (m["lo"], m["hi"]) == HIP_HEIGHT_RANGE
+
+
+def test_random_animals_far_out_in_the_space_still_walk():
+    """Sampling at a high temperature gives only animals that walk (hip heights beyond 10 m
+    are resampled), or says that none was found."""
+    from zoomorph.errors import ZoomorphError
+
+    space = zm.morphology_space()
+    for seed in range(5):
+        try:
+            sk = space.sample(seed, temperature=15.0)
+        except ZoomorphError as err:
+            assert "lower the temperature" in str(err)
+            continue
+        assert 0.01 <= sk.hip_height <= 10.0
+        zm.walk(sk, fps=10)
+
+
 def test_hip_not_at_y_zero(tmp_path):
     d = set_loc(good(), "hip", 1, 0.05)
     p = problem(load_bad(tmp_path, d), "locations.hip", "y must be 0", "origin")
@@ -547,7 +585,7 @@ def test_non_utf8_file_is_a_clear_problem(tmp_path):
 @SETTINGS
 @given(name=st.sampled_from(zm.animal_names()),
        edits=st.lists(st.tuples(st.sampled_from(LOCATIONS), st.integers(0, 2),
-                                st.sampled_from([0.0, 1e-4, -1e-4, 2e-3, -2e-3, 0.05, -0.05, 0.5, -0.5, 40.0])),
+                                st.sampled_from([0.0, 1e-4, -1e-4, 2e-3, -2e-3, 0.05, -0.05, 0.5, -0.5, 9.0, 40.0])),
                       max_size=3),
        size=st.one_of(st.none(), st.tuples(st.integers(0, len(SIZED) - 1),
                                            st.sampled_from([0.0, -0.01, 6.0, math.nan, 0.02]))),

@@ -31,6 +31,9 @@ GROUND_TOL = 1e-3
 MIN_BONE = 1e-3
 #: No quadruped skeleton location is this far from the origin: larger values are a unit slip.
 MAX_COORD = 30.0
+#: Hip heights (m) of the animals zoomorph walks: the range of a walk's hip height
+#: (``WalkParams.hip_height``, held equal by a test), so that every valid animal can walk.
+HIP_HEIGHT_RANGE = (0.01, 10.0)
 
 #: Hip height / mass^(1/3) (m / kg^(1/3)) of real quadrupeds: 0.07 (rat, hippo) to 0.2
 #: (giraffe) in the library. A file far outside this band has a unit slip (centimetres or
@@ -94,6 +97,10 @@ def problems_skeleton(sk: Skeleton) -> list[Problem]:
     for tip in ("toe_tip", "fingertip"):
         if abs(z(tip)) > GROUND_TOL:
             P.append(Problem(f"locations.{tip}", z(tip), f"z must be 0 (on the ground, within {GROUND_TOL * 1000:g} mm)"))
+    lo, hi = HIP_HEIGHT_RANGE
+    if not lo <= z("hip") <= hi:
+        P.append(Problem("locations.hip", z("hip"), f"z (the hip height) must be within [{lo:g}, {hi:g}] m: the "
+                         "heights zoomorph walks"))
     hy = float(L[LOC["hip"], 1])
     if abs(hy) > GROUND_TOL:
         P.append(Problem("locations.hip", hy, "y must be 0: the origin is on the ground below the hip joints"))
@@ -161,6 +168,7 @@ def flag_skeletons(skeletons: Sequence[Skeleton]) -> np.ndarray:
         geo = (lengths < MIN_BONE).any(axis=1)
         geo |= (np.abs(L[:, _TIPS, 2]) > GROUND_TOL).any(axis=1)
         geo |= np.abs(L[:, LOC["hip"], 1]) > GROUND_TOL
+        geo |= ~((L[:, LOC["hip"], 2] >= HIP_HEIGHT_RANGE[0]) & (L[:, LOC["hip"], 2] <= HIP_HEIGHT_RANGE[1]))
         geo |= (np.abs(L[:, _MID_IDX, 0]) > GROUND_TOL).any(axis=1)
         geo |= (L[:, _LIMB_IDX, 0] >= 0).any(axis=1)
         zu, zl = L[:, _CHAIN_UP, 2], L[:, _CHAIN_LO, 2]

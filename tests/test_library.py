@@ -251,3 +251,16 @@ def test_save_animal_refuses_a_name_the_file_would_reject(tmp_path, name):
     with pytest.raises(ValidationError, match="name: must be a string of lowercase"):
         save_animal(zm.animal("horse").renamed(name), tmp_path / "x.toml")
     assert _listing(tmp_path) == []
+
+
+def test_a_missing_animal_file_or_a_near_name_gets_a_helpful_error(tmp_path):
+    """A path that is not there is reported as a missing file (not as an unknown library
+    name), a folder or a non-TOML file as not an animal file, and a misspelt name gets the
+    close library names."""
+    with pytest.raises(ZoomorphError, match=r"no animal file '.*nope\.toml' \(no such file\)"):
+        zm.animal(str(tmp_path / "nope.toml"))
+    (tmp_path / "horse.txt").write_text("x")
+    with pytest.raises(ZoomorphError, match=r"an animal file is a \.toml file"):
+        zm.animal(str(tmp_path / "horse.txt"))
+    with pytest.raises(ZoomorphError, match=r"unknown animal 'hors'; did you mean horse\?"):
+        zm.animal("hors")

@@ -7,6 +7,8 @@ name as a built-in one takes precedence.
 
 from __future__ import annotations
 
+import difflib
+
 import os
 import tomllib
 from functools import lru_cache
@@ -138,9 +140,14 @@ def animal(name: str, library=None) -> Skeleton:
     p = Path(name)
     if p.suffix == ".toml" and p.exists():
         return load_animal_file(p)
+    if p.suffix == ".toml" or len(p.parts) > 1:
+        why = "no such file" if not p.exists() else "an animal file is a .toml file"
+        raise ZoomorphError(f"no animal file {name!r} ({why}); a library animal is given by its name, e.g. horse")
     files = _files(library_dirs(library))
     if name not in files:
-        raise ZoomorphError(f"unknown animal {name!r}; known: {', '.join(sorted(files))}")
+        close = difflib.get_close_matches(name, list(files), n=3)
+        hint = f"did you mean {', '.join(close)}? " if close else ""
+        raise ZoomorphError(f"unknown animal {name!r}; {hint}known: {', '.join(sorted(files))}")
     f = files[name]
     return _load_cached(str(f), f.stat().st_mtime_ns)
 

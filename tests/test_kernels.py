@@ -170,3 +170,60 @@ def test_borrowed_array_is_the_same_data_without_ownership():
     n, x = fill_through_borrowed(a)
     assert n == 12 and x == 6.0 * 2 + 1
     np.testing.assert_array_equal(a, np.arange(12.0).reshape(3, 4) * 2.0 + np.arange(3)[:, None])
+
+
+def _probe_rows(gen, b, n, left_only):
+    """kernels._probe_at at every phase k / n for animal b: (n, 9) rows (needs, low, flags)."""
+    a = gen.pk
+    args = [a[k] for k in ("rest", "L", "lat", "pole", "offs", "sc", "bx", "bc", "nx", "nc", "sx", "scc", "fx", "fc", "fk")]
+    return np.array([kernels._probe_at(b, k / n, left_only, *args) for k in range(n)])
+
+
+@pytest.mark.parametrize("name", ["horse", "brown_bear", "cat", "african_elephant"])
+def test_right_legs_repeat_the_left_ones_half_a_cycle_later(name):
+    """What lets the probe look at the left legs only (generator.MIRROR_PROBE): in a walk whose
+    right feet touch down half a cycle after the left ones, every right-leg value of the probe
+    at phase u is the left leg's at u - 1/2, to rounding."""
+    sk = zm.animal(name)
+    gen = WalkGenerator([sk], [walk_params(sk)[0]], kernel="numba")
+    n = 96
+    a = gen.pk
+    assert kernels._mirrored(0, n, a["sc"], a["fx"], a["fc"], a["fk"])
+    r = _probe_rows(gen, 0, n, False)
+    back = np.roll(np.arange(n), n // 2)  # row k - n/2 for row k
+    np.testing.assert_allclose(r[:, 1], r[back, 0], atol=1e-12)  # hind needs
+    np.testing.assert_allclose(r[:, 3], r[back, 2], atol=1e-12)  # fore needs
+    np.testing.assert_array_equal(r[:, 6], r[back, 5])  # out of reach flags
+    np.testing.assert_array_equal(r[:, 8], r[back, 7])
+    assert not kernels._mirrored(0, n - 1, a["sc"], a["fx"], a["fc"], a["fk"])  # u - 1/2 no probe phase
+
+
+def test_an_asymmetric_walk_is_probed_on_both_sides():
+    """Right feet not half a cycle after the left ones: both sides are probed, and the walk is
+    the numpy generator's (which always probes both)."""
+    sk = zm.animal("dog")
+    p = walk_params(sk)[0].replace(phase_hind_r=0.45, phase_fore_r=0.8)
+    gk, gn, rk, rn = _pair([sk], [p])
+    a = gk.pk
+    assert not kernels._mirrored(0, 96, a["sc"], a["fx"], a["fc"], a["fk"])
+    _assert_same(gk, gn, rk, rn)
+
+
+def test_the_mirrored_probe_lowers_as_the_full_one(monkeypatch):
+    """With and without the mirror shortcut the same animals are carried lower by the same
+    amounts (to 1e-12 m) and every frame's reachability is the same."""
+    space = zm.morphology_space()
+    sks = [space.sample(500 + i, temperature=1.5) for i in range(60)]
+    ps = [walk_params(s)[0] for s in sks]
+    res = {}
+    for mirror in (True, False):
+        monkeypatch.setattr(G, "MIRROR_PROBE", mirror)
+        gen = WalkGenerator(sks, ps, kernel="numba")
+        t = (1.0 / gen.p["cadence"])[:, None] * (np.arange(30)[None, :] / 30)
+        res[mirror] = gen.lowered, gen.head_raised, gen.evaluate(t)
+    (l1, h1, r1), (l0, h0, r0) = res[True], res[False]
+    assert (l1 > 0).sum() > 5  # the sample has animals that needed lowering
+    np.testing.assert_allclose(l1, l0, atol=1e-12)
+    np.testing.assert_allclose(h1, h0, atol=1e-12)
+    np.testing.assert_array_equal(r1.reachable, r0.reachable)
+    assert np.abs(r1.positions - r0.positions).max() < 1e-9

@@ -817,29 +817,36 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
             _put3(t_local, b, f, j, _mtv(Rp, _sub(_v3(pos, b, f, j), _v3(pos, b, f, p_))))
 
 
-def _probe(sel, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, need, low):
+def _probe(sel, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, need, low):
     """The reach/skull probe of generator._reach_deficit at phases k / n for animals ``sel``:
     row i (animal sel[i]) of need (A, 4) gets how far the pelvis (0) and the neck (1) must come
     down so that every hip -> ankle goal (shoulder -> wrist goal) is within the reach limit
     (maxima over sides and phases, may be negative), and (2, 3) 1.0 where a hind (fore) foot is
     out of reach at some phase even after the per-frame repair; low (A,) the lowest point of
-    the skull."""
+    the skull.
+
+    mirror: probe only the left legs of an animal whose walk is mirror-symmetric
+    (:func:`_mirrored`): its right legs repeat the left ones half a cycle later, which is
+    again one of the n phases, so the maxima over sides and phases are the same (to rounding,
+    ~1e-15 m; the numpy generator probes both sides and the tests hold the two to 1e-12)."""
     for i in prange(sel.shape[0]):
-        nh, nf, hh, hf, lo = _probe_animal(sel[i], n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk)
+        nh, nf, hh, hf, lo = _probe_animal(sel[i], n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc,
+                                           fx, fc, fk)
         need[i, 0], need[i, 1], need[i, 2], need[i, 3] = nh, nf, hh, hf
         low[i] = lo
 
 
 @_jit
-def _probe_animal(b, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
+def _probe_animal(b, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
     """Animal b's row of :func:`_probe`: needs (hind, fore), out-of-reach flags (hind, fore), low point."""
     rest, L, lat, pole, offs, sc = (_borrowed(rest), _borrowed(L), _borrowed(lat), _borrowed(pole), _borrowed(offs),
                                     _borrowed(sc))
     bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
     fx, fc, fk = _borrowed(fx), _borrowed(fc), _borrowed(fk)
+    left_only = mirror and _mirrored(b, n, sc, fx, fc, fk)
     nh, nf, hh, hf, lo = -np.inf, -np.inf, 0.0, 0.0, np.inf
     for k in range(n):
-        r = _probe_at(b, k / n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk)
+        r = _probe_at(b, k / n, left_only, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk)
         nh, nf = max(nh, r[0], r[1]), max(nf, r[2], r[3])
         lo = min(lo, r[4])
         hh, hf = max(hh, r[5], r[6]), max(hf, r[7], r[8])
@@ -847,16 +854,44 @@ def _probe_animal(b, n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, f
 
 
 @_jit
-def _probe_at(b, u, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
+def _mirrored(b, n, sc, fx, fc, fk):
+    """True when animal b's right legs repeat its left legs, mirrored, half a cycle later, at
+    one of n probe phases: n even, each right foot's contact exactly half a cycle after the
+    left's, and the same foot-angle keys on both sides (the beta search chose the same
+    candidates). The rest of the walk is symmetric by construction: a mirrored rig, the
+    same widths and heights for both sides, pelvis, neck and head bobbing with two equal ups
+    half a cycle apart and a pelvis roll that changes sign, the scapulae on their own
+    forelimb's timing."""
+    if n % 2 != 0:
+        return False
+    if sc[b, PH_HR] != np.mod(sc[b, PH_HL] + 0.5, 1.0) or sc[b, PH_FR] != np.mod(sc[b, PH_FL] + 0.5, 1.0):
+        return False
+    for limb in range(2):
+        for which in range(2):
+            r = 8 * b + 4 * limb + 2 * which
+            for k in range(fk[limb, which]):
+                if fx[r, k] != fx[r + 1, k]:
+                    return False
+                for c in range(4):
+                    if fc[r, k, c] != fc[r + 1, k, c]:
+                        return False
+    return True
+
+
+@_jit
+def _probe_at(b, u, left_only, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
     """At phase u: the girdle drop each foot needs (FEET order), the skull's low point, and for
-    each foot 1.0 where it is out of reach even after the per-frame repair (else 0.0)."""
+    each foot 1.0 where it is out of reach even after the per-frame repair (else 0.0);
+    left_only: the right feet get the left feet's values (see :func:`_probe`)."""
     sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
     head = _add(neck, _mv(R_neck, _off(rest, b, J_NECK, J_HEAD)))
     lo = min(head[2], _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_BRAIN)))[2])
     lo = min(lo, _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_SNOUT)))[2])
     n0, x0 = _probe_foot(b, 0, 0, u, sac, R_pe, spine, R_tr, so_l, sc, L, lat, pole, offs, fx, fc, fk)
-    n1, x1 = _probe_foot(b, 0, 1, u, sac, R_pe, spine, R_tr, so_r, sc, L, lat, pole, offs, fx, fc, fk)
     n2, x2 = _probe_foot(b, 1, 0, u, sac, R_pe, spine, R_tr, so_l, sc, L, lat, pole, offs, fx, fc, fk)
+    if left_only:
+        return n0, n0, n2, n2, lo, x0, x0, x2, x2
+    n1, x1 = _probe_foot(b, 0, 1, u, sac, R_pe, spine, R_tr, so_r, sc, L, lat, pole, offs, fx, fc, fk)
     n3, x3 = _probe_foot(b, 1, 1, u, sac, R_pe, spine, R_tr, so_r, sc, L, lat, pole, offs, fx, fc, fk)
     return n0, n1, n2, n3, lo, x0, x1, x2, x3
 

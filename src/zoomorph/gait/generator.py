@@ -65,6 +65,10 @@ REACH = 0.998
 SOFT_REACH = 0.03
 BEND_MARGIN = math.radians(0.5)
 WRIST_LOCK = math.radians(10.0)
+#: The compiled probe looks at the left legs only when a walk is mirror-symmetric (its right
+#: legs repeat the left ones half a cycle later; ``_kernels._probe``): half the probe's work.
+#: False probes both sides, as the numpy generator does (tests compare the two).
+MIRROR_PROBE = True
 #: Beta candidates searched around the formula value at the keys (the add-on stepped 10 deg).
 _CANDIDATES = np.radians(np.arange(-75.0, 75.01, 2.5))
 #: The candidates by |offset| (ties: lower index first, as argmin): the release key's search order.
@@ -923,7 +927,7 @@ class WalkGenerator:
             a, k, A = self.pk, self._k, len(active)
             need, lowest = np.empty((A, 4)), np.empty(A)
             (k.probe_parallel if A * n >= k.PARALLEL_WORK else k.probe)(
-                active, n, a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"],
+                active, n, MIRROR_PROBE, a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"],
                 a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"], need, lowest)
             for li in range(2):
                 out[li][active] = np.maximum(need[:, li], 0.0)

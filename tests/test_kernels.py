@@ -227,3 +227,18 @@ def test_the_mirrored_probe_lowers_as_the_full_one(monkeypatch):
     np.testing.assert_allclose(h1, h0, atol=1e-12)
     np.testing.assert_array_equal(r1.reachable, r0.reachable)
     assert np.abs(r1.positions - r0.positions).max() < 1e-9
+
+
+@pytest.mark.parametrize("kernel", ["numba", "numpy"])
+def test_a_symmetric_walk_has_the_same_keys_on_both_sides(kernel):
+    """Right feet half a cycle after the left ones: the right side's beta keys are the left's
+    (searched once); with other phases each side is searched on its own."""
+    sks = [zm.animal(n) for n in ("horse", "cat", "brown_bear")]
+    ps = [walk_params(s)[0] for s in sks]
+    ps.append(ps[0].replace(phase_hind_r=0.45))
+    sks.append(sks[0])
+    gen = WalkGenerator(sks, ps, kernel=kernel)
+    np.testing.assert_array_equal(G.half_cycle_apart(gen.p), [True, True, True, False])
+    for limb in ("hind", "fore"):
+        beta = gen.foot[limb]["beta"]  # (B, S, K)
+        np.testing.assert_array_equal(beta[:3, 0], beta[:3, 1])

@@ -854,6 +854,13 @@ def _probe_animal(b, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx
 
 
 @_jit
+def _half_cycle(b, sc):
+    """Each right foot of animal b touches down exactly half a cycle after the left one
+    (generator.half_cycle_apart)."""
+    return sc[b, PH_HR] == np.mod(sc[b, PH_HL] + 0.5, 1.0) and sc[b, PH_FR] == np.mod(sc[b, PH_FL] + 0.5, 1.0)
+
+
+@_jit
 def _mirrored(b, n, sc, fx, fc, fk):
     """True when animal b's right legs repeat its left legs, mirrored, half a cycle later, at
     one of n probe phases: n even, each right foot's contact exactly half a cycle after the
@@ -862,9 +869,7 @@ def _mirrored(b, n, sc, fx, fc, fk):
     same widths and heights for both sides, pelvis, neck and head bobbing with two equal ups
     half a cycle apart and a pelvis roll that changes sign, the scapulae on their own
     forelimb's timing."""
-    if n % 2 != 0:
-        return False
-    if sc[b, PH_HR] != np.mod(sc[b, PH_HL] + 0.5, 1.0) or sc[b, PH_FR] != np.mod(sc[b, PH_FL] + 0.5, 1.0):
+    if n % 2 != 0 or not _half_cycle(b, sc):
         return False
     for limb in range(2):
         for which in range(2):
@@ -933,13 +938,15 @@ def _search_beta(limb, sel, wk, alpha, beta0, cand, order, rest, L, lat, pole, o
 @_jit
 def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc,
                         out):
-    """Animal b's keys of :func:`_search_beta`."""
+    """Animal b's keys of :func:`_search_beta`: a mirror-symmetric walk (:func:`_half_cycle`)
+    searches the left side and gives the right side the same keys (generator._search_beta)."""
     rest, L, lat, pole, offs, sc = (_borrowed(rest), _borrowed(L), _borrowed(lat), _borrowed(pole), _borrowed(offs),
                                     _borrowed(sc))
     bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
     C = cand.shape[0]
     cost = np.empty(C)
-    for side in range(2):
+    sides = 1 if _half_cycle(b, sc) else 2
+    for side in range(sides):
         for key in range(2):
             u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk[b, key], 1.0)
             sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
@@ -971,6 +978,8 @@ def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, po
                         break
                     cost[c] = np.inf
             out[b, side, key] = chosen
+    if sides == 1:
+        out[b, 1, 0], out[b, 1, 1] = out[b, 0, 0], out[b, 0, 1]
 
 
 @_jit

@@ -217,6 +217,15 @@ _POLE = np.array([[JOINT[f"{a}_{s}"] for a in trio] for trio in (("hip", "knee",
                   for s in SIDES])  # (4, 3): knee l, r, elbow l, r
 
 
+def half_cycle_apart(p: dict[str, np.ndarray]) -> np.ndarray:
+    """``(B,)`` True where each right foot touches down exactly half a cycle after the left
+    one (every stored walk): the walk is then mirror-symmetric, and its right legs repeat the
+    left ones, mirrored, half a cycle later (the keys are searched on the left side only and
+    the compiled probe looks at the left legs, ``MIRROR_PROBE``)."""
+    return ((p["phase_hind_r"] == np.mod(p["phase_hind_l"] + 0.5, 1.0))
+            & (p["phase_fore_r"] == np.mod(p["phase_fore_l"] + 0.5, 1.0)))
+
+
 def stack_params(params: Sequence[WalkParams]) -> dict[str, np.ndarray]:
     """Walk parameters as ``(B,)`` arrays (None widths become NaN: from the rig)."""
     names = [f.name for f in fields(WalkParams) if f.metadata["kind"] != NAME]
@@ -873,7 +882,12 @@ class WalkGenerator:
         chosen = np.take_along_axis(cand, best[..., None], -1)[..., 0]
         # No feasible candidate: keep the formula value (contact: the rest angle); the per-frame
         # repair and the quality report deal with it.
-        return np.where(none, np.broadcast_to(beta0[:, None, :], (B, 2, 2)), chosen)
+        out = np.where(none, np.broadcast_to(beta0[:, None, :], (B, 2, 2)), chosen)
+        # A mirror-symmetric walk gets the same keys on both sides (the right side's search is
+        # the left's mirrored half a cycle later; rounding must not make the sides differ).
+        sym = half_cycle_apart(self.p)
+        out[sym, 1] = out[sym, 0]
+        return out
 
     def _chain_keys(self, limb, body, alpha, beta, tgt):
         """Chains at key poses: body arrays are (B, S, K, ...) per side; alpha/beta (B, S, K, C)."""

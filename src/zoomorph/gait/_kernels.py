@@ -864,8 +864,8 @@ def _half_cycle(b, sc):
 def _mirrored(b, n, sc, fx, fc, fk):
     """True when animal b's right legs repeat its left legs, mirrored, half a cycle later, at
     one of n probe phases: n even, each right foot's contact exactly half a cycle after the
-    left's, and the same foot-angle keys on both sides (the beta search chose the same
-    candidates). The rest of the walk is symmetric by construction: a mirrored rig, the
+    left's (:func:`_half_cycle`), and the same foot-angle keys on both sides (which the beta
+    search then gives them; checked all the same, it is what the shortcut rests on). The rest of the walk is symmetric by construction: a mirrored rig, the
     same widths and heights for both sides, pelvis, neck and head bobbing with two equal ups
     half a cycle apart and a pelvis roll that changes sign, the scapulae on their own
     forelimb's timing."""

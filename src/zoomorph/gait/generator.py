@@ -941,8 +941,8 @@ class WalkGenerator:
             a, k, A = self.pk, self._k, len(active)
             need, lowest = np.empty((A, 4)), np.empty(A)
             (k.probe_parallel if A * n >= k.PARALLEL_WORK else k.probe)(
-                active, n, MIRROR_PROBE, a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"],
-                a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"], need, lowest)
+                active, n, MIRROR_PROBE, a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"],
+                a["nx"], a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"], need, lowest)
             for li in range(2):
                 out[li][active] = np.maximum(need[:, li], 0.0)
             past[active] = need[:, 2:] > 0

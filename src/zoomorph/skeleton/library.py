@@ -8,7 +8,6 @@ name as a built-in one takes precedence.
 from __future__ import annotations
 
 import difflib
-
 import os
 import tomllib
 from functools import lru_cache

@@ -189,11 +189,6 @@ def _ry(a):
     return (c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
 
 
-@_jit
-def _v(a, i):
-    return (a[i, 0], a[i, 1], a[i, 2])
-
-
 # Element access by full index, never through a sub-array: a view (``rest[b]``) costs an
 # atomic increment and decrement of the array's reference count, as an array argument does
 # (see _borrowed).
@@ -683,11 +678,6 @@ def _put3(a, b, f, j, v):
 def _off(rest, b, i, j):
     """Rest offset of animal b from joint i to joint j."""
     return (rest[b, j, 0] - rest[b, i, 0], rest[b, j, 1] - rest[b, i, 1], rest[b, j, 2] - rest[b, i, 2])
-
-
-@_jit
-def _put(a, v):
-    a[0], a[1], a[2] = v[0], v[1], v[2]
 
 
 @_jit

@@ -7,6 +7,12 @@ per-call overhead and temporaries, so one cycle takes well under a millisecond a
 animals runs on every core. Vectors are tuples of 3 floats, matrices tuples of 9 (row-major),
 so the inner loops allocate nothing.
 
+The pose kernel works on blocks of FB frames of one animal. The body and the leg chains, full of
+branches, go frame by frame; the bone rotations, quaternions and local transforms then go joint
+by joint across the block's frames, from (J, ., FB) scratch arrays, as straight-line arithmetic
+that LLVM turns into SIMD code (about 3x faster than frame by frame, and the same numbers to the
+bit).
+
 Array layout handed in by :meth:`WalkGenerator._pack` (B animals, J rig joints, S = 2 sides,
 limb 0 = hind, 1 = fore):
 
@@ -75,6 +81,11 @@ LOCAL_IDENTITY = np.array([n == "root" or (n in _SHARE and (JOINT_PARENTS[JOINT[
                            for n in JOINTS])
 
 assert all(p < j for j, p in enumerate(JOINT_PARENTS)), "joints must come after their parents"
+assert all(SAME_WORLD[s] < 0 for s in SAME_WORLD if s >= 0), "a shared rotation's source is not shared itself"
+#: Joint whose world rotation (and quaternion) each joint has: its own, or SAME_WORLD's.
+QSRC = np.array([s if s >= 0 else j for j, s in enumerate(SAME_WORLD)], np.int64)
+#: Frames per block of the pose kernel (its scratch: J x 16 x FB floats, 280 kB at 64).
+FB = 64
 
 _jit = njit(cache=True, fastmath=False, error_model="numpy")
 
@@ -597,100 +608,150 @@ def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs,
 
 # =========================================================================== rotations
 @_jit
-def _align(frames, b, j, a, b_, lat):
-    """World rotation taking the rest bone frame ``frames[b, j]`` (rows e1, e2, e3) to the bone a->b_."""
-    e1 = _unit(_sub(b_, a))
-    le = _dot(lat, e1)
-    e2 = _unit((lat[0] - le * e1[0], lat[1] - le * e1[1], lat[2] - le * e1[2]))
-    e3 = _cross(e1, e2)
-    r1 = _v3(frames, b, j, 0)
-    r2 = _v3(frames, b, j, 1)
-    r3 = _v3(frames, b, j, 2)
-    return (e1[0] * r1[0] + e2[0] * r2[0] + e3[0] * r3[0], e1[0] * r1[1] + e2[0] * r2[1] + e3[0] * r3[1],
-            e1[0] * r1[2] + e2[0] * r2[2] + e3[0] * r3[2],
-            e1[1] * r1[0] + e2[1] * r2[0] + e3[1] * r3[0], e1[1] * r1[1] + e2[1] * r2[1] + e3[1] * r3[1],
-            e1[1] * r1[2] + e2[1] * r2[2] + e3[1] * r3[2],
-            e1[2] * r1[0] + e2[2] * r2[0] + e3[2] * r3[0], e1[2] * r1[1] + e2[2] * r2[1] + e3[2] * r3[1],
-            e1[2] * r1[2] + e2[2] * r2[2] + e3[2] * r3[2])
-
-
-@_jit
-def _quat(R):
-    """motion.quat_from_matrix (Shepperd, x y z w, w >= 0) of a rotation matrix."""
-    m00, m11, m22 = R[0], R[4], R[8]
-    tr = m00 + m11 + m22
-    k = 0
-    best = tr
-    if m00 > best:
-        k, best = 1, m00
-    if m11 > best:
-        k, best = 2, m11
-    if m22 > best:
-        k = 3
-    s21, s02, s10 = R[7] - R[5], R[2] - R[6], R[3] - R[1]
-    a01, a02, a12 = R[1] + R[3], R[2] + R[6], R[5] + R[7]
-    if k == 0:
-        w = math.sqrt(max(1 + tr, 0.0)) / 2
-        r = 0.25 / w
-        x, y, z = s21 * r, s02 * r, s10 * r
-    elif k == 1:
-        x = math.sqrt(max(1 + m00 - m11 - m22, 0.0)) / 2
-        r = 0.25 / x
-        y, z, w = a01 * r, a02 * r, s21 * r
-    elif k == 2:
-        y = math.sqrt(max(1 - m00 + m11 - m22, 0.0)) / 2
-        r = 0.25 / y
-        x, z, w = a01 * r, a12 * r, s02 * r
-    else:
-        z = math.sqrt(max(1 - m00 - m11 + m22, 0.0)) / 2
-        r = 0.25 / z
-        x, y, w = a02 * r, a12 * r, s10 * r
-    n = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
-    if w < 0:
-        n = -n
-    return (x * n, y * n, z * n, w * n)
-
-
-@_jit
-def _qlocal(p, q):
-    """conj(p) * q (the rotation q in the frame of p), w >= 0."""
-    px, py, pz, pw = -p[0], -p[1], -p[2], p[3]
-    x = pw * q[0] + px * q[3] + py * q[2] - pz * q[1]
-    y = pw * q[1] - px * q[2] + py * q[3] + pz * q[0]
-    z = pw * q[2] + px * q[1] - py * q[0] + pz * q[3]
-    w = pw * q[3] - px * q[0] - py * q[1] - pz * q[2]
-    if w < 0:
-        return (-x, -y, -z, -w)
-    return (x, y, z, w)
-
-
-@_jit
-def _put4(a, b, f, j, q):
-    a[b, f, j, 0], a[b, f, j, 1], a[b, f, j, 2], a[b, f, j, 3] = q[0], q[1], q[2], q[3]
-
-
-@_jit
-def _put3(a, b, f, j, v):
-    a[b, f, j, 0], a[b, f, j, 1], a[b, f, j, 2] = v[0], v[1], v[2]
-
-
-@_jit
 def _off(rest, b, i, j):
     """Rest offset of animal b from joint i to joint j."""
     return (rest[b, j, 0] - rest[b, i, 0], rest[b, j, 1] - rest[b, i, 1], rest[b, j, 2] - rest[b, i, 2])
 
 
 @_jit
-def _putR(Rw, j, R):
-    for i in range(9):
-        Rw[j, i] = R[i]
+def _putR(Rw, j, i, R):
+    """Frame i of joint j's world rotation in the block's (J, 9, FB) scratch."""
+    for c in range(9):
+        Rw[j, c, i] = R[c]
 
 
 @_jit
-def _copyR(Rw, j, src):
-    """Row j of Rw = row src (a joint that turns with another, e.g. a tip with its bone)."""
-    for i in range(9):
-        Rw[j, i] = Rw[src, i]
+def _putP(pos, P, b, f, i, j, v, dy):
+    """Joint j's world position v: moved dy forward (travel) into the output, as it is into the
+    block (bone directions come from positions before travel, as in the numpy generator)."""
+    pos[b, f, j, 0], pos[b, f, j, 1], pos[b, f, j, 2] = v[0], v[1] + dy, v[2]
+    P[j, 0, i], P[j, 1, i], P[j, 2, i] = v[0], v[1], v[2]
+
+
+@_jit
+def _align_block(frames, b, j, ja, jb, girdle, P, Rw, n):
+    """_align for frames 0..n-1 of the block: Rw[j] from the bone P[ja] -> P[jb], its lateral axis
+    the first column of Rw[girdle] (the pelvis' or the trunk's), or world x when girdle < 0.
+    Straight-line arithmetic across frames, so LLVM vectorises it."""
+    f00, f01, f02 = frames[b, j, 0, 0], frames[b, j, 0, 1], frames[b, j, 0, 2]
+    f10, f11, f12 = frames[b, j, 1, 0], frames[b, j, 1, 1], frames[b, j, 1, 2]
+    f20, f21, f22 = frames[b, j, 2, 0], frames[b, j, 2, 1], frames[b, j, 2, 2]
+    g = max(girdle, 0)
+    for i in range(n):
+        dx, dy, dz = P[jb, 0, i] - P[ja, 0, i], P[jb, 1, i] - P[ja, 1, i], P[jb, 2, i] - P[ja, 2, i]
+        r = 1.0 / max(math.sqrt(dx * dx + dy * dy + dz * dz), EPS)
+        e1x, e1y, e1z = dx * r, dy * r, dz * r
+        if girdle >= 0:
+            lx, ly, lz = Rw[g, 0, i], Rw[g, 3, i], Rw[g, 6, i]
+        else:
+            lx, ly, lz = 1.0, 0.0, 0.0
+        le = lx * e1x + ly * e1y + lz * e1z
+        gx, gy, gz = lx - le * e1x, ly - le * e1y, lz - le * e1z
+        r = 1.0 / max(math.sqrt(gx * gx + gy * gy + gz * gz), EPS)
+        e2x, e2y, e2z = gx * r, gy * r, gz * r
+        e3x, e3y, e3z = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
+        Rw[j, 0, i] = e1x * f00 + e2x * f10 + e3x * f20
+        Rw[j, 1, i] = e1x * f01 + e2x * f11 + e3x * f21
+        Rw[j, 2, i] = e1x * f02 + e2x * f12 + e3x * f22
+        Rw[j, 3, i] = e1y * f00 + e2y * f10 + e3y * f20
+        Rw[j, 4, i] = e1y * f01 + e2y * f11 + e3y * f21
+        Rw[j, 5, i] = e1y * f02 + e2y * f12 + e3y * f22
+        Rw[j, 6, i] = e1z * f00 + e2z * f10 + e3z * f20
+        Rw[j, 7, i] = e1z * f01 + e2z * f11 + e3z * f21
+        Rw[j, 8, i] = e1z * f02 + e2z * f12 + e3z * f22
+
+
+@_jit
+def _quat_block(Rw, j, Q, n):
+    """_quat of Rw[j] for frames 0..n-1 of the block, into Q[j]: the same arithmetic with the
+    branch on the largest diagonal term written as selects, so LLVM vectorises it."""
+    for i in range(n):
+        m00, m01, m02 = Rw[j, 0, i], Rw[j, 1, i], Rw[j, 2, i]
+        m10, m11, m12 = Rw[j, 3, i], Rw[j, 4, i], Rw[j, 5, i]
+        m20, m21, m22 = Rw[j, 6, i], Rw[j, 7, i], Rw[j, 8, i]
+        tr = m00 + m11 + m22
+        k1 = m00 > tr
+        best = m00 if k1 else tr
+        k2 = m11 > best
+        best = m11 if k2 else best
+        k3 = m22 > best
+        s21, s02, s10 = m21 - m12, m02 - m20, m10 - m01
+        a01, a02, a12 = m01 + m10, m02 + m20, m12 + m21
+        if k3:
+            tk = 1 - m00 - m11 + m22
+        elif k2:
+            tk = 1 - m00 + m11 - m22
+        elif k1:
+            tk = 1 + m00 - m11 - m22
+        else:
+            tk = 1 + tr
+        s = math.sqrt(max(tk, 0.0)) / 2
+        r = 0.25 / s
+        x = a02 * r if k3 else (a01 * r if k2 else (s if k1 else s21 * r))
+        y = a12 * r if k3 else (s if k2 else (a01 * r if k1 else s02 * r))
+        z = s if k3 else (a12 * r if k2 else (a02 * r if k1 else s10 * r))
+        w = s10 * r if k3 else (s02 * r if k2 else (s21 * r if k1 else s))
+        nn = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
+        if w < 0:
+            nn = -nn
+        Q[j, 0, i], Q[j, 1, i], Q[j, 2, i], Q[j, 3, i] = x * nn, y * nn, z * nn, w * nn
+
+
+@_jit
+def _rotations(b, f0, n, frames, P, Rw, Q, D, q_world, q_local, t_local):
+    """Frames f0..f0+n-1 of animal b from the block's positions P, travel D and given rotations
+    Rw (root, trunk, pelvis, neck, head, scapulae): the limb bones' world rotations, every
+    joint's world quaternion, and the local quaternions and translations (parent frames; the
+    translations from the travelled positions, as in the numpy generator)."""
+    for limb in range(2):
+        idx = HIND_IDX if limb == 0 else FORE_IDX
+        first = 0 if limb == 0 else 1  # the scapula's rotation is given
+        girdle = J_PELVIS if limb == 0 else J_SACRUM
+        for side in range(2):
+            for k in range(first, idx.shape[1] - 1):
+                _align_block(frames, b, idx[side, k], idx[side, k], idx[side, k + 1],
+                             girdle if k < first + 2 else -1, P, Rw, n)
+    for j in range(J):
+        if SAME_WORLD[j] < 0:
+            _quat_block(Rw, j, Q, n)
+    for j in range(J):
+        qj = QSRC[j]
+        p_ = PARENTS[j]
+        for i in range(n):
+            f = f0 + i
+            q_world[b, f, j, 0], q_world[b, f, j, 1] = Q[qj, 0, i], Q[qj, 1, i]
+            q_world[b, f, j, 2], q_world[b, f, j, 3] = Q[qj, 2, i], Q[qj, 3, i]
+        if p_ < 0:
+            for i in range(n):
+                f = f0 + i
+                q_local[b, f, j, 0], q_local[b, f, j, 1] = Q[qj, 0, i], Q[qj, 1, i]
+                q_local[b, f, j, 2], q_local[b, f, j, 3] = Q[qj, 2, i], Q[qj, 3, i]
+                t_local[b, f, j, 0], t_local[b, f, j, 1], t_local[b, f, j, 2] = P[j, 0, i], P[j, 1, i] + D[i], P[j, 2, i]
+            continue
+        qp = QSRC[p_]
+        if LOCAL_IDENTITY[j]:
+            for i in range(n):
+                f = f0 + i
+                q_local[b, f, j, 0], q_local[b, f, j, 1], q_local[b, f, j, 2], q_local[b, f, j, 3] = 0.0, 0.0, 0.0, 1.0
+        else:
+            for i in range(n):
+                px, py, pz, pw = -Q[qp, 0, i], -Q[qp, 1, i], -Q[qp, 2, i], Q[qp, 3, i]
+                qx, qy, qz, qw = Q[qj, 0, i], Q[qj, 1, i], Q[qj, 2, i], Q[qj, 3, i]
+                x = pw * qx + px * qw + py * qz - pz * qy
+                y = pw * qy - px * qz + py * qw + pz * qx
+                z = pw * qz + px * qy - py * qx + pz * qw
+                w = pw * qw - px * qx - py * qy - pz * qz
+                sg = -1.0 if w < 0 else 1.0
+                f = f0 + i
+                q_local[b, f, j, 0], q_local[b, f, j, 1] = sg * x, sg * y
+                q_local[b, f, j, 2], q_local[b, f, j, 3] = sg * z, sg * w
+        rp = QSRC[p_]
+        for i in range(n):
+            vx, vy, vz = P[j, 0, i] - P[p_, 0, i], (P[j, 1, i] + D[i]) - (P[p_, 1, i] + D[i]), P[j, 2, i] - P[p_, 2, i]
+            f = f0 + i
+            t_local[b, f, j, 0] = Rw[rp, 0, i] * vx + Rw[rp, 3, i] * vy + Rw[rp, 6, i] * vz
+            t_local[b, f, j, 1] = Rw[rp, 1, i] * vx + Rw[rp, 4, i] * vy + Rw[rp, 7, i] * vz
+            t_local[b, f, j, 2] = Rw[rp, 2, i] * vx + Rw[rp, 5, i] * vy + Rw[rp, 8, i] * vz
 
 
 # =========================================================================== kernels
@@ -699,112 +760,82 @@ def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, s
     """Poses at times t (B, F): fills the output arrays (WalkResult's fields) in place."""
     for b in prange(t.shape[0]):
         _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
-                         pos, q_local, q_world, t_local, contacts, targets, reachable, pivot, np.empty((J, 9)))
+                         pos, q_local, q_world, t_local, contacts, targets, reachable, pivot, np.empty((J, 3, FB)),
+                         np.empty((J, 9, FB)), np.empty((J, 4, FB)), np.empty(FB))
 
 
 @_jit
 def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
-                     pos, q_local, q_world, t_local, contacts, targets, reachable, pivot, Rw):
-    """Animal b's frames of :func:`_evaluate`; Rw (J, 9) scratch for the world rotations (the
-    caller's, so that borrowing it here is safe)."""
+                     pos, q_local, q_world, t_local, contacts, targets, reachable, pivot, P, Rw, Q, D):
+    """Animal b's frames of :func:`_evaluate`, FB frames at a time: the body and the leg chains
+    frame by frame (branchy, scalar), then the bone rotations, quaternions and local transforms
+    of the block joint by joint, across its frames (:func:`_rotations`). P (J, 3, FB), Rw
+    (J, 9, FB), Q (J, 4, FB), D (FB,): the caller's scratch (so that borrowing it here is safe)
+    for the block's world positions before travel, world rotations (row-major), world
+    quaternions and travel."""
     rest, frames, L, lat, pole, offs, sc = (_borrowed(rest), _borrowed(frames), _borrowed(L), _borrowed(lat),
                                             _borrowed(pole), _borrowed(offs), _borrowed(sc))
     bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
     fx, fc, fk, pos, targets = _borrowed(fx), _borrowed(fc), _borrowed(fk), _borrowed(pos), _borrowed(targets)
-    q_local, q_world, t_local, Rw = _borrowed(q_local), _borrowed(q_world), _borrowed(t_local), _borrowed(Rw)
-    for f in range(t.shape[1]):
-        tt = t[b, f]
-        u = np.mod(tt * sc[b, CADENCE], 1.0)
-        sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
-        head = _add(neck, _mv(R_neck, _off(rest, b, J_NECK, J_HEAD)))
-        tail = _add(sac, _mv(R_tr, _off(rest, b, J_SACRUM, J_TAIL)))
-        ss = _add(spine, _mv(R_tr, _off(rest, b, J_SPINE, J_STS)))
-        I3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-        _put3(pos, b, f, J_ROOT, (0.0, 0.0, 0.0))
-        _putR(Rw, J_ROOT, I3)
-        _put3(pos, b, f, J_SACRUM, sac)
-        _putR(Rw, J_SACRUM, R_tr)
-        _put3(pos, b, f, J_PELVIS, sac)
-        _putR(Rw, J_PELVIS, R_pe)
-        _put3(pos, b, f, J_SPINE, spine)
-        _putR(Rw, J_SPINE, R_tr)
-        _put3(pos, b, f, J_NECK, neck)
-        _putR(Rw, J_NECK, R_neck)
-        _put3(pos, b, f, J_HEAD, head)
-        _putR(Rw, J_HEAD, R_head)
-        _put3(pos, b, f, J_BRAIN, _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_BRAIN))))
-        _putR(Rw, J_BRAIN, R_head)
-        _put3(pos, b, f, J_SNOUT, _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_SNOUT))))
-        _putR(Rw, J_SNOUT, R_head)
-        _put3(pos, b, f, J_TAIL, tail)
-        _putR(Rw, J_TAIL, R_tr)
-        _put3(pos, b, f, J_TAIL_END, _add(tail, _mv(R_tr, _off(rest, b, J_TAIL, J_TAIL_END))))
-        _putR(Rw, J_TAIL_END, R_tr)
-        _put3(pos, b, f, J_STS, ss)
-        _putR(Rw, J_STS, R_tr)
-        _put3(pos, b, f, J_STE, _add(ss, _mv(R_tr, _off(rest, b, J_STS, J_STE))))
-        _putR(Rw, J_STE, R_tr)
-        d = sc[b, DUTY]
-        xw = (1.0, 0.0, 0.0)
-        for limb in range(2):
-            girdle = (R_pe[0], R_pe[3], R_pe[6]) if limb == 0 else (R_tr[0], R_tr[3], R_tr[6])
-            for side in range(2):
-                foot = 2 * limb + side
-                w, tgt, pv, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
-                contacts[b, f, foot] = w < d
-                _put3(targets, b, f, foot, tgt)
-                pivot[b, f, foot] = pv
-                width = sc[b, SOFT_H + limb] * _window(w, d)
-                if limb == 0:
-                    hip, knee, ankle, mtp, toe, _, ok, _ = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L,
-                                                                      lat, pole, offs, True, width)
-                    pts = (hip, knee, ankle, mtp, toe)
-                    for i in range(5):
-                        _put3(pos, b, f, HIND_IDX[side, i], pts[i])
-                    for i in range(4):
-                        j = HIND_IDX[side, i]
-                        _putR(Rw, j, _align(frames, b, j, pts[i], pts[i + 1], girdle if i < 2 else xw))
-                    _copyR(Rw, HIND_IDX[side, 4], HIND_IDX[side, 3])  # the toe tip turns with the toe
-                else:
-                    so = so_l if side == 0 else so_r
-                    scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
-                                                                          beta, sc, L, lat, pole, offs, True,
-                                                                          width)
-                    pts = (scap, sh, el, wr, mc, tp)
-                    for i in range(6):
-                        _put3(pos, b, f, FORE_IDX[side, i], pts[i])
-                    _putR(Rw, FORE_IDX[side, 0], R_scap)
-                    for i in range(1, 5):
-                        j = FORE_IDX[side, i]
-                        _putR(Rw, j, _align(frames, b, j, pts[i], pts[i + 1], girdle if i < 3 else xw))
-                    _copyR(Rw, FORE_IDX[side, 5], FORE_IDX[side, 4])  # the fingertip turns with the finger
-                reachable[b, f, foot] = ok
-        # Travel, then local rotations / translations and quaternions.
-        dy = sc[b, SPEED] * tt if travel else 0.0
-        for j in range(J):
-            pos[b, f, j, 1] += dy
-        for foot in range(4):
-            targets[b, f, foot, 1] += dy
-        for j in range(J):
-            src = SAME_WORLD[j]
-            if src >= 0:
-                qw = (q_world[b, f, src, 0], q_world[b, f, src, 1], q_world[b, f, src, 2], q_world[b, f, src, 3])
-            else:
-                qw = _quat((Rw[j, 0], Rw[j, 1], Rw[j, 2], Rw[j, 3], Rw[j, 4], Rw[j, 5], Rw[j, 6], Rw[j, 7],
-                            Rw[j, 8]))
-            _put4(q_world, b, f, j, qw)
-            p_ = PARENTS[j]
-            if p_ < 0:
-                _put4(q_local, b, f, j, qw)
-                _put3(t_local, b, f, j, _v3(pos, b, f, j))
-                continue
-            if LOCAL_IDENTITY[j]:
-                _put4(q_local, b, f, j, (0.0, 0.0, 0.0, 1.0))
-            else:
-                qp = (q_world[b, f, p_, 0], q_world[b, f, p_, 1], q_world[b, f, p_, 2], q_world[b, f, p_, 3])
-                _put4(q_local, b, f, j, _qlocal(qp, qw))
-            Rp = (Rw[p_, 0], Rw[p_, 1], Rw[p_, 2], Rw[p_, 3], Rw[p_, 4], Rw[p_, 5], Rw[p_, 6], Rw[p_, 7], Rw[p_, 8])
-            _put3(t_local, b, f, j, _mtv(Rp, _sub(_v3(pos, b, f, j), _v3(pos, b, f, p_))))
+    q_local, q_world, t_local = _borrowed(q_local), _borrowed(q_world), _borrowed(t_local)
+    P, Rw, Q, D = _borrowed(P), _borrowed(Rw), _borrowed(Q), _borrowed(D)
+    F = t.shape[1]
+    I3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    d = sc[b, DUTY]
+    for f0 in range(0, F, FB):
+        n = min(FB, F - f0)
+        for i in range(n):
+            f = f0 + i
+            tt = t[b, f]
+            u = np.mod(tt * sc[b, CADENCE], 1.0)
+            dy = sc[b, SPEED] * tt if travel else 0.0
+            D[i] = dy
+            sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+            head = _add(neck, _mv(R_neck, _off(rest, b, J_NECK, J_HEAD)))
+            tail = _add(sac, _mv(R_tr, _off(rest, b, J_SACRUM, J_TAIL)))
+            ss = _add(spine, _mv(R_tr, _off(rest, b, J_SPINE, J_STS)))
+            _putP(pos, P, b, f, i, J_ROOT, (0.0, 0.0, 0.0), dy)
+            _putP(pos, P, b, f, i, J_SACRUM, sac, dy)
+            _putP(pos, P, b, f, i, J_PELVIS, sac, dy)
+            _putP(pos, P, b, f, i, J_SPINE, spine, dy)
+            _putP(pos, P, b, f, i, J_NECK, neck, dy)
+            _putP(pos, P, b, f, i, J_HEAD, head, dy)
+            _putP(pos, P, b, f, i, J_BRAIN, _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_BRAIN))), dy)
+            _putP(pos, P, b, f, i, J_SNOUT, _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_SNOUT))), dy)
+            _putP(pos, P, b, f, i, J_TAIL, tail, dy)
+            _putP(pos, P, b, f, i, J_TAIL_END, _add(tail, _mv(R_tr, _off(rest, b, J_TAIL, J_TAIL_END))), dy)
+            _putP(pos, P, b, f, i, J_STS, ss, dy)
+            _putP(pos, P, b, f, i, J_STE, _add(ss, _mv(R_tr, _off(rest, b, J_STS, J_STE))), dy)
+            _putR(Rw, J_ROOT, i, I3)
+            _putR(Rw, J_SACRUM, i, R_tr)
+            _putR(Rw, J_PELVIS, i, R_pe)
+            _putR(Rw, J_NECK, i, R_neck)
+            _putR(Rw, J_HEAD, i, R_head)
+            for limb in range(2):
+                for side in range(2):
+                    foot = 2 * limb + side
+                    w, tgt, pv, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
+                    contacts[b, f, foot] = w < d
+                    targets[b, f, foot, 0], targets[b, f, foot, 1], targets[b, f, foot, 2] = tgt[0], tgt[1] + dy, tgt[2]
+                    pivot[b, f, foot] = pv
+                    width = sc[b, SOFT_H + limb] * _window(w, d)
+                    if limb == 0:
+                        hip, knee, ankle, mtp, toe, _, ok, _ = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L,
+                                                                          lat, pole, offs, True, width)
+                        pts = (hip, knee, ankle, mtp, toe)
+                        for k in range(5):
+                            _putP(pos, P, b, f, i, HIND_IDX[side, k], pts[k], dy)
+                    else:
+                        so = so_l if side == 0 else so_r
+                        scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
+                                                                              beta, sc, L, lat, pole, offs, True,
+                                                                              width)
+                        pts = (scap, sh, el, wr, mc, tp)
+                        for k in range(6):
+                            _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)
+                        _putR(Rw, FORE_IDX[side, 0], i, R_scap)
+                    reachable[b, f, foot] = ok
+        _rotations(b, f0, n, frames, P, Rw, Q, D, q_world, q_local, t_local)
 
 
 def _probe(sel, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, need, low):

@@ -10,8 +10,8 @@ so the inner loops allocate nothing.
 The pose kernel works on blocks of FB frames of one animal. The body and the leg chains, full of
 branches, go frame by frame; the bone rotations, quaternions and local transforms then go joint
 by joint across the block's frames, from (J, ., FB) scratch arrays, as straight-line arithmetic
-that LLVM turns into SIMD code (about 3x faster than frame by frame, and the same numbers to the
-bit).
+that LLVM turns into SIMD code (the same numbers to the bit; bone rotation and quaternion
+about 3x faster than frame by frame).
 
 Array layout handed in by :meth:`WalkGenerator._pack` (B animals, J rig joints, S = 2 sides,
 limb 0 = hind, 1 = fore):

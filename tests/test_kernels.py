@@ -172,27 +172,28 @@ def test_borrowed_array_is_the_same_data_without_ownership():
     np.testing.assert_array_equal(a, np.arange(12.0).reshape(3, 4) * 2.0 + np.arange(3)[:, None])
 
 
-def _probe_rows(gen, b, n, left_only):
+def _probe_rows(gen, b, n):
     """kernels._probe_at at every phase k / n for animal b: (n, 9) rows (needs, low, flags)."""
     a = gen.pk
     args = [a[k] for k in ("rest", "L", "lat", "pole", "offs", "sc", "bx", "bc", "nx", "nc", "sx", "scc", "fx", "fc", "fk")]
-    return np.array([kernels._probe_at(b, k / n, left_only, *args) for k in range(n)])
+    return np.array([kernels._probe_at(b, k / n, *args) for k in range(n)])
 
 
 @pytest.mark.parametrize("name", ["horse", "brown_bear", "cat", "african_elephant"])
 def test_right_legs_repeat_the_left_ones_half_a_cycle_later(name):
-    """What lets the probe look at the left legs only (generator.MIRROR_PROBE): in a walk whose
+    """What lets the probe look at half the cycle (generator.MIRROR_PROBE): in a walk whose
     right feet touch down half a cycle after the left ones, every right-leg value of the probe
-    at phase u is the left leg's at u - 1/2, to rounding."""
+    at phase u is the left leg's at u - 1/2, and the skull's low point the same, to rounding."""
     sk = zm.animal(name)
     gen = WalkGenerator([sk], [walk_params(sk)[0]], kernel="numba")
     n = 96
     a = gen.pk
     assert kernels._mirrored(0, n, a["sc"], a["fx"], a["fc"], a["fk"])
-    r = _probe_rows(gen, 0, n, False)
+    r = _probe_rows(gen, 0, n)
     back = np.roll(np.arange(n), n // 2)  # row k - n/2 for row k
     np.testing.assert_allclose(r[:, 1], r[back, 0], atol=1e-12)  # hind needs
     np.testing.assert_allclose(r[:, 3], r[back, 2], atol=1e-12)  # fore needs
+    np.testing.assert_allclose(r[:, 4], r[back, 4], atol=1e-12)  # skull low point
     np.testing.assert_array_equal(r[:, 6], r[back, 5])  # out of reach flags
     np.testing.assert_array_equal(r[:, 8], r[back, 7])
     assert not kernels._mirrored(0, n - 1, a["sc"], a["fx"], a["fc"], a["fk"])  # u - 1/2 no probe phase
@@ -242,3 +243,20 @@ def test_a_symmetric_walk_has_the_same_keys_on_both_sides(kernel):
     for limb in ("hind", "fore"):
         beta = gen.foot[limb]["beta"]  # (B, S, K)
         np.testing.assert_array_equal(beta[:3, 0], beta[:3, 1])
+
+
+def test_frac_is_np_mod_one_bit_for_bit():
+    """kernels._frac stands in for np.mod(x, 1.0) in the phase arithmetic: the same bits for
+    every magnitude and sign, signed zeros, the edges of [0, 1), inf and nan."""
+    from numba import njit
+
+    frac = njit(lambda x: kernels._frac(x))
+    rng = np.random.default_rng(3)
+    xs = np.concatenate([rng.normal(size=20_000) * s for s in (1e-18, 1e-9, 1e-3, 1.0, 10.0, 1e3, 1e9, 1e15, 1e17)]
+                        + [np.array([0.0, -0.0, 1.0, -1.0, 0.5, -0.5, 1 - 1e-17, -1e-17, -1e-300, 5e-324, -5e-324,
+                                     np.inf, -np.inf, np.nan])])
+    got = np.array([frac(x) for x in xs])
+    with np.errstate(invalid="ignore"):
+        want = np.mod(xs, 1.0)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(np.signbit(got[~np.isnan(want)]), np.signbit(want[~np.isnan(want)]))

@@ -244,6 +244,14 @@ def _dir(angle, lat):
 
 
 @_jit
+def _frac(x):
+    """np.mod(x, 1.0), bit for bit (signed zeros, inf and nan included), without its fmod call:
+    x - floor(x) is exact for every finite x >= 0, and for x < 0 it rounds the same exact value
+    that fmod(x, 1) + 1 rounds (tests/test_kernels.py holds the two equal)."""
+    return x - np.floor(x)
+
+
+@_jit
 def _smooth(s):
     s = min(max(s, 0.0), 1.0)
     return s * s * (3 - 2 * s)
@@ -252,7 +260,7 @@ def _smooth(s):
 @_jit
 def _knot(x, r, K, u):
     """Interval k and local s of phase u for the periodic knots x[r, :K] (as PeriodicPchip)."""
-    u = np.mod(u, 1.0)
+    u = _frac(u)
     k = -1
     for i in range(K):
         if u >= x[r, i]:
@@ -394,7 +402,7 @@ def _target(b, limb, side, w, sc, offs):
 def _foot(b, limb, side, u, sc, offs, fx, fc, fk):
     """One foot at body phase u: local phase w, tip target, planted pivot, and the alpha / beta
     of its keys minus the plantigrade heel pitch (generator._limb_targets + _limb_chain)."""
-    w = np.mod(u - sc[b, PH_HL + 2 * limb + side], 1.0)
+    w = _frac(u - sc[b, PH_HL + 2 * limb + side])
     tgt, pitch, pv = _target(b, limb, side, w, sc, offs)
     alpha = _foot_angle(b, limb, 0, side, w, fx, fc, fk) - pitch
     beta = _foot_angle(b, limb, 1, side, w, fx, fc, fk) - pitch
@@ -787,7 +795,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
         for i in range(n):
             f = f0 + i
             tt = t[b, f]
-            u = np.mod(tt * sc[b, CADENCE], 1.0)
+            u = _frac(tt * sc[b, CADENCE])
             dy = sc[b, SPEED] * tt if travel else 0.0
             D[i] = dy
             sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
@@ -846,10 +854,13 @@ def _probe(sel, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc
     out of reach at some phase even after the per-frame repair; low (A,) the lowest point of
     the skull.
 
-    mirror: probe only the left legs of an animal whose walk is mirror-symmetric
-    (:func:`_mirrored`): its right legs repeat the left ones half a cycle later, which is
-    again one of the n phases, so the maxima over sides and phases are the same (to rounding,
-    ~1e-15 m; the numpy generator probes both sides and the tests hold the two to 1e-12)."""
+    mirror: probe an animal whose walk is mirror-symmetric (:func:`_mirrored`) at the first
+    half of the phases only: its right legs repeat the left ones half a cycle later, which is
+    again one of the n phases, and its skull is as low half a cycle later, so the maxima over
+    sides and phases and the low point are the same (to rounding, ~1e-15 m; the numpy
+    generator probes every phase and the tests hold the two to 1e-12). The legs are probed
+    as often as when both sides are probed at every phase with the left ones standing in for
+    the right ones, the body half as often."""
     for i in prange(sel.shape[0]):
         nh, nf, hh, hf, lo = _probe_animal(sel[i], n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc,
                                            fx, fc, fk)
@@ -864,10 +875,10 @@ def _probe_animal(b, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx
                                     _borrowed(sc))
     bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
     fx, fc, fk = _borrowed(fx), _borrowed(fc), _borrowed(fk)
-    left_only = mirror and _mirrored(b, n, sc, fx, fc, fk)
+    m = n // 2 if mirror and _mirrored(b, n, sc, fx, fc, fk) else n
     nh, nf, hh, hf, lo = -np.inf, -np.inf, 0.0, 0.0, np.inf
-    for k in range(n):
-        r = _probe_at(b, k / n, left_only, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk)
+    for k in range(m):
+        r = _probe_at(b, k / n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk)
         nh, nf = max(nh, r[0], r[1]), max(nf, r[2], r[3])
         lo = min(lo, r[4])
         hh, hf = max(hh, r[5], r[6]), max(hf, r[7], r[8])
@@ -905,18 +916,15 @@ def _mirrored(b, n, sc, fx, fc, fk):
 
 
 @_jit
-def _probe_at(b, u, left_only, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
+def _probe_at(b, u, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
     """At phase u: the girdle drop each foot needs (FEET order), the skull's low point, and for
-    each foot 1.0 where it is out of reach even after the per-frame repair (else 0.0);
-    left_only: the right feet get the left feet's values (see :func:`_probe`)."""
+    each foot 1.0 where it is out of reach even after the per-frame repair (else 0.0)."""
     sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
     head = _add(neck, _mv(R_neck, _off(rest, b, J_NECK, J_HEAD)))
     lo = min(head[2], _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_BRAIN)))[2])
     lo = min(lo, _add(head, _mv(R_head, _off(rest, b, J_HEAD, J_SNOUT)))[2])
     n0, x0 = _probe_foot(b, 0, 0, u, sac, R_pe, spine, R_tr, so_l, sc, L, lat, pole, offs, fx, fc, fk)
     n2, x2 = _probe_foot(b, 1, 0, u, sac, R_pe, spine, R_tr, so_l, sc, L, lat, pole, offs, fx, fc, fk)
-    if left_only:
-        return n0, n0, n2, n2, lo, x0, x0, x2, x2
     n1, x1 = _probe_foot(b, 0, 1, u, sac, R_pe, spine, R_tr, so_r, sc, L, lat, pole, offs, fx, fc, fk)
     n3, x3 = _probe_foot(b, 1, 1, u, sac, R_pe, spine, R_tr, so_r, sc, L, lat, pole, offs, fx, fc, fk)
     return n0, n1, n2, n3, lo, x0, x1, x2, x3
@@ -969,7 +977,7 @@ def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, po
     sides = 1 if _half_cycle(b, sc) else 2
     for side in range(sides):
         for key in range(2):
-            u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk[b, key], 1.0)
+            u = _frac(sc[b, PH_HL + 2 * limb + side] + wk[b, key])
             sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
             so = so_l if side == 0 else so_r
             tgt, _, _ = _target(b, limb, side, wk[b, key], sc, offs)

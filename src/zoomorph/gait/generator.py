@@ -65,9 +65,9 @@ REACH = 0.998
 SOFT_REACH = 0.03
 BEND_MARGIN = math.radians(0.5)
 WRIST_LOCK = math.radians(10.0)
-#: The compiled probe looks at the left legs only when a walk is mirror-symmetric (its right
-#: legs repeat the left ones half a cycle later; ``_kernels._probe``): half the probe's work.
-#: False probes both sides, as the numpy generator does (tests compare the two).
+#: The compiled probe looks at the first half of the cycle only when a walk is mirror-symmetric
+#: (its right legs repeat the left ones half a cycle later; ``_kernels._probe``): half the
+#: probe's work. False probes the whole cycle, as the numpy generator does (tests compare the two).
 MIRROR_PROBE = True
 #: Beta candidates searched around the formula value at the keys (the add-on stepped 10 deg).
 _CANDIDATES = np.radians(np.arange(-75.0, 75.01, 2.5))
@@ -221,7 +221,7 @@ def half_cycle_apart(p: dict[str, np.ndarray]) -> np.ndarray:
     """``(B,)`` True where each right foot touches down exactly half a cycle after the left
     one (every stored walk): the walk is then mirror-symmetric, and its right legs repeat the
     left ones, mirrored, half a cycle later (the keys are searched on the left side only and
-    the compiled probe looks at the left legs, ``MIRROR_PROBE``)."""
+    the compiled probe looks at half the cycle, ``MIRROR_PROBE``)."""
     return ((p["phase_hind_r"] == np.mod(p["phase_hind_l"] + 0.5, 1.0))
             & (p["phase_fore_r"] == np.mod(p["phase_fore_l"] + 0.5, 1.0)))
 

@@ -244,19 +244,3 @@ def test_a_symmetric_walk_has_the_same_keys_on_both_sides(kernel):
         beta = gen.foot[limb]["beta"]  # (B, S, K)
         np.testing.assert_array_equal(beta[:3, 0], beta[:3, 1])
 
-
-def test_frac_is_np_mod_one_bit_for_bit():
-    """kernels._frac stands in for np.mod(x, 1.0) in the phase arithmetic: the same bits for
-    every magnitude and sign, signed zeros, the edges of [0, 1), inf and nan."""
-    from numba import njit
-
-    frac = njit(lambda x: kernels._frac(x))
-    rng = np.random.default_rng(3)
-    xs = np.concatenate([rng.normal(size=20_000) * s for s in (1e-18, 1e-9, 1e-3, 1.0, 10.0, 1e3, 1e9, 1e15, 1e17)]
-                        + [np.array([0.0, -0.0, 1.0, -1.0, 0.5, -0.5, 1 - 1e-17, -1e-17, -1e-300, 5e-324, -5e-324,
-                                     np.inf, -np.inf, np.nan])])
-    got = np.array([frac(x) for x in xs])
-    with np.errstate(invalid="ignore"):
-        want = np.mod(xs, 1.0)
-    np.testing.assert_array_equal(got, want)
-    np.testing.assert_array_equal(np.signbit(got[~np.isnan(want)]), np.signbit(want[~np.isnan(want)]))

@@ -244,14 +244,6 @@ def _dir(angle, lat):
 
 
 @_jit
-def _frac(x):
-    """np.mod(x, 1.0), bit for bit (signed zeros, inf and nan included), without its fmod call:
-    x - floor(x) is exact for every finite x >= 0, and for x < 0 it rounds the same exact value
-    that fmod(x, 1) + 1 rounds (tests/test_kernels.py holds the two equal)."""
-    return x - np.floor(x)
-
-
-@_jit
 def _smooth(s):
     s = min(max(s, 0.0), 1.0)
     return s * s * (3 - 2 * s)
@@ -260,7 +252,7 @@ def _smooth(s):
 @_jit
 def _knot(x, r, K, u):
     """Interval k and local s of phase u for the periodic knots x[r, :K] (as PeriodicPchip)."""
-    u = _frac(u)
+    u = np.mod(u, 1.0)
     k = -1
     for i in range(K):
         if u >= x[r, i]:
@@ -402,7 +394,7 @@ def _target(b, limb, side, w, sc, offs):
 def _foot(b, limb, side, u, sc, offs, fx, fc, fk):
     """One foot at body phase u: local phase w, tip target, planted pivot, and the alpha / beta
     of its keys minus the plantigrade heel pitch (generator._limb_targets + _limb_chain)."""
-    w = _frac(u - sc[b, PH_HL + 2 * limb + side])
+    w = np.mod(u - sc[b, PH_HL + 2 * limb + side], 1.0)
     tgt, pitch, pv = _target(b, limb, side, w, sc, offs)
     alpha = _foot_angle(b, limb, 0, side, w, fx, fc, fk) - pitch
     beta = _foot_angle(b, limb, 1, side, w, fx, fc, fk) - pitch
@@ -795,7 +787,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
         for i in range(n):
             f = f0 + i
             tt = t[b, f]
-            u = _frac(tt * sc[b, CADENCE])
+            u = np.mod(tt * sc[b, CADENCE], 1.0)
             dy = sc[b, SPEED] * tt if travel else 0.0
             D[i] = dy
             sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
@@ -977,7 +969,7 @@ def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, po
     sides = 1 if _half_cycle(b, sc) else 2
     for side in range(sides):
         for key in range(2):
-            u = _frac(sc[b, PH_HL + 2 * limb + side] + wk[b, key])
+            u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk[b, key], 1.0)
             sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
             so = so_l if side == 0 else so_r
             tgt, _, _ = _target(b, limb, side, wk[b, key], sc, offs)

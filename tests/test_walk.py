@@ -367,6 +367,9 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
     np.testing.assert_allclose(lengths, np.broadcast_to(np.linalg.norm(rest[b] - rest[a], axis=-1), lengths.shape),
                                atol=1e-9)
     assert np.isfinite(m.positions).all()
+    if sk.foot_posture != "plantigrade":  # the fore digit folds back in swing (alpha_lifted < 0)
+        for turns in _fore_arc_mid_swing(m.resampled(200)):
+            assert np.all(turns[:, 1] < 0), (sk.name, np.degrees(turns[:, 1]))
 
 
 # Corners hypothesis found (duty 0.75, toe barely lifted): the lowering loop stopped while a
@@ -402,6 +405,38 @@ def test_quality_detects_broken_motion(motions):
     assert any("slip" in p for p in q.problems)
     assert any("bone_drift" in p for p in q.problems)
     assert BOUNDS["slip_m"] == 1e-3
+
+
+def _fore_arc_mid_swing(m):
+    """Per forelimb side: the arc elbow-wrist-MCP-fingertip's turns (N, 4) at the frames of the
+    middle of the swing (a fifth to 45 % into it, where carpus and digit are folded)."""
+    from zoomorph.gait.generator import sagittal_turn
+
+    d = m.params.duty_factor
+    u = np.mod(m.times * m.params.cadence, 1.0)
+    out = []
+    for s, ph in (("l", m.params.phase_fore_l), ("r", m.params.phase_fore_r)):
+        w = np.mod(u - ph, 1.0)
+        mid = (w > d + 0.2 * (1 - d)) & (w < d + 0.45 * (1 - d))
+        E, W, M, Fp = (m.positions[mid, JOINT[f"{n}_{s}"]] for n in ("elbow", "wrist", "mcp", "fingertip"))
+        out.append(np.stack([sagittal_turn(W - E, M - W), sagittal_turn(M - W, Fp - M), sagittal_turn(Fp - M, E - Fp),
+                             sagittal_turn(E - Fp, W - E)], -1))
+    return out
+
+
+@pytest.mark.parametrize("name", [n for n in ANIMALS if zm.animal(n).foot_posture != "plantigrade"])
+def test_the_fore_digit_folds_with_the_carpus_in_swing(motions, name):
+    """Report III-B-3, the forelimb's convex arc from the elbow down: in the middle of the swing
+    the carpus is folded and the digit folds back with it (the fetlock flexed, not left
+    dorsiflexed as at the end of stance), so the arc is convex. (A plantigrade hand, bear and
+    rat, keeps its digits' rest angle on the metacarpals instead.)"""
+    from zoomorph.gait.generator import _convex
+
+    for turns in _fore_arc_mid_swing(motions[name].resampled(240)):
+        assert turns.shape[0] >= 3
+        assert np.all(turns[:, 0] < 0), np.degrees(turns[:, 0])  # carpus folded
+        assert np.all(turns[:, 1] < 0), np.degrees(turns[:, 1])  # fetlock folded the same way
+        assert np.all(_convex(turns))
 
 
 def test_bends_match_the_rest_signs(motions):

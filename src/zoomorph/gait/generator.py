@@ -450,6 +450,10 @@ class WalkResult:
     keys: dict  # key phases and values, for plots and checks
 
 
+#: Fractions of the swing at which the forelimb's digit lies straight on its metacarpal: as
+#: the carpus starts to fold, and as it opens again (between them the digit folds back by
+#: -alpha_lifted at the lifted key).
+DIGIT_STRAIGHT_AT = (0.1, 0.55)
 #: Lowest toe angle (tip -> MTP above horizontal) at an unguligrade contact.
 MIN_TOE_PITCH = math.radians(2.0)
 
@@ -767,26 +771,50 @@ class WalkGenerator:
             a_keys = [a_c, a_ff, a_ho, a_r, a_l]
             wb_keys = [np.zeros(B), w_ff, w_ho, d]
             b_keys = [b_c, b_ff, b_ho, b_rel]
+            S2 = (B, 2)
             if limb == "fore":
                 # The carpus folds in swing (zoomorph): at the lifted key the metacarpal swings
-                # back by wrist_flex and the finger's rotation alpha_lifted is taken relative to
-                # the metacarpal, so the arc elbow-wrist-MCP-fingertip stays convex (III-B-3).
+                # back by wrist_flex (wb_keys / b_keys below).
                 b_lift = b0[:, None] + p["wrist_flex"][:, None]
-                a_keys[4] = a_l + p["wrist_flex"]
-                w_keys.append(d + 0.6 * (1 - d))  # the forelimb's reach key (FACTS.md)
-                a_keys.append(a_c)
-                wb_keys += [d + (1 - d) / 3.0, d + 0.6 * (1 - d)]
+                wb_keys += [d + (1 - d) / 3.0, d + 0.6 * (1 - d)]  # lifted, and the reach key (FACTS.md)
                 b_keys += [np.broadcast_to(b_lift, b_c.shape), b_c]
-            S2 = (B, 2)
+            beta_w = np.broadcast_to(np.stack(wb_keys, -1)[:, None], S2 + (len(wb_keys),))
+            ip_beta = PeriodicPchip(beta_w, np.stack(b_keys, -1), kernels=self._k)
+
+            def side(v):
+                """A key for both sides: (B,) or (B, S) -> (B, S)."""
+                return np.broadcast_to(v[:, None] if v.ndim == 1 else v, S2)
+
+            if limb == "fore":
+                # The digit folds with the carpus, so that the arc elbow-wrist-MCP-fingertip stays
+                # convex through the swing (report III-B-3): straight on its metacarpal a tenth
+                # into the swing (the fetlock gives up the stance's dorsiflexion as the carpus
+                # starts to fold), folded back past straight by -alpha_lifted at the lifted key,
+                # straight again as the carpus opens, and at the reach key set for the contact.
+                # A plantigrade hand (bear, rat: the carpus bent up at rest, the palm flat) keeps
+                # its digits' rest angle on the metacarpals, turned by alpha_lifted at the lifted
+                # key (the extra keys lie on that curve).
+                w_e, w_l = (d + f * (1 - d) for f in DIGIT_STRAIGHT_AT)
+                w_sw = np.stack([side(w_e), side(w_l)], -1)  # (B, S, 2)
+                b_e, b_l = np.moveaxis(ip_beta(w_sw), -1, 0)  # (B, S) each
+                w_reach = d + 0.6 * (1 - d)
+                a_rest_lift = a_l + p["wrist_flex"]
+                plain = PeriodicPchip(np.stack(w_keys + [w_reach], -1), np.stack(a_keys[:4] + [a_rest_lift, a_c], -1))
+                p_e, p_l = np.moveaxis(plain(w_sw[:, 0]), -1, 0)  # (B,) each: the same keys on both sides
+                pl2 = pl[:, None]
+                w_keys = [np.zeros(B), w_ff, w_ho, d, w_e, d + (1 - d) / 3.0, w_l, w_reach]
+                a_keys = [a_c, a_ff, a_ho, a_r, np.where(pl2, p_e[:, None], b_e),
+                          np.where(pl2, a_rest_lift[:, None], b_lift - p["alpha_lifted"][:, None]),
+                          np.where(pl2, p_l[:, None], b_l), a_c]
             self.foot[limb] = dict(
                 w=np.broadcast_to(np.stack(w_keys, -1)[:, None], S2 + (len(w_keys),)),
-                alpha=np.broadcast_to(np.stack(a_keys, -1)[:, None], S2 + (len(a_keys),)),
-                beta_w=np.broadcast_to(np.stack(wb_keys, -1)[:, None], S2 + (len(wb_keys),)),
-                beta=np.stack(b_keys, -1),
+                alpha=np.stack([side(a) for a in a_keys], -1),
+                beta_w=beta_w,
+                beta=ip_beta.y,
             )
             fk = self.foot[limb]
             fk["ip_alpha"] = PeriodicPchip(fk["w"], fk["alpha"], kernels=self._k)
-            fk["ip_beta"] = PeriodicPchip(fk["beta_w"], fk["beta"], kernels=self._k)
+            fk["ip_beta"] = ip_beta
 
     def _chain(self, limb, body, alpha, beta, tgt, repair=True, soft=0.0):
         """Limb chains for both sides at the frames of ``body`` (B, N); alpha, beta: (B, S, N);
@@ -1045,7 +1073,7 @@ class WalkGenerator:
                        scc=c(self.ip_scap.coef).reshape(B * 2, 3, 4))
 
     def _pack_feet(self) -> None:
-        KF = 6
+        KF = 8
         fx = np.zeros((self.B, 2, 2, 2, KF))
         fc = np.zeros((self.B, 2, 2, 2, KF, 4))
         fk = np.zeros((2, 2), np.int64)

@@ -175,9 +175,11 @@ def _set_slider(page, label: str, value: float, tries: int = 3, accepted: bool =
     for attempt in range(tries):
         try:
             box = _row(page, label).locator("input.mantine-NumberInput-input").first
-            box.click(timeout=10_000)
+            # fill focuses the box itself; a click first is a pointer event, which in the
+            # tab opened first of two never completed here (2026-12-18, Chromium 156.0.8078.149,
+            # old code too), while focus, fill and keys did.
             box.fill(f"{value:.4f}", timeout=10_000)
-            page.keyboard.press("Enter")
+            box.press("Enter", timeout=10_000)
         except PlaywrightError:
             if attempt == tries - 1:
                 raise
@@ -455,6 +457,7 @@ def test_two_tabs_are_independent(browser, server, artifacts_dir):
     time.sleep(1.0)
     assert _dropdown_value(one, "library animal") == "horse"
     assert _slider_value(one, "hip z") == pytest.approx(z1)
+    one.bring_to_front()  # the tab a person would be typing into
     _set_slider(one, "hip z", z1 - 0.1)
     _wait_value(one, "hip z", z1 - 0.1)
     time.sleep(1.0)

@@ -630,7 +630,8 @@ def _putP(pos, P, b, f, i, j, v, dy):
 
 @_jit
 def _align_block(frames, b, j, ja, jb, girdle, P, Rw, n):
-    """_align for frames 0..n-1 of the block: Rw[j] from the bone P[ja] -> P[jb], its lateral axis
+    """generator._align for frames 0..n-1 of the block: Rw[j], the world rotation taking the rest
+    bone frame ``frames[b, j]`` (rows e1, e2, e3) to the bone P[ja] -> P[jb], its lateral axis
     the first column of Rw[girdle] (the pelvis' or the trunk's), or world x when girdle < 0.
     Straight-line arithmetic across frames, so LLVM vectorises it."""
     f00, f01, f02 = frames[b, j, 0, 0], frames[b, j, 0, 1], frames[b, j, 0, 2]
@@ -663,8 +664,9 @@ def _align_block(frames, b, j, ja, jb, girdle, P, Rw, n):
 
 @_jit
 def _quat_block(Rw, j, Q, n):
-    """_quat of Rw[j] for frames 0..n-1 of the block, into Q[j]: the same arithmetic with the
-    branch on the largest diagonal term written as selects, so LLVM vectorises it."""
+    """motion.quat_from_matrix (Shepperd, x y z w, w >= 0) of Rw[j] for frames 0..n-1 of the
+    block, into Q[j]: its branch on the largest diagonal term written as selects, so LLVM
+    vectorises it."""
     for i in range(n):
         m00, m01, m02 = Rw[j, 0, i], Rw[j, 1, i], Rw[j, 2, i]
         m10, m11, m12 = Rw[j, 3, i], Rw[j, 4, i], Rw[j, 5, i]

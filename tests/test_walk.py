@@ -439,6 +439,15 @@ def test_the_fore_digit_folds_with_the_carpus_in_swing(motions, name):
         assert np.all(_convex(turns))
 
 
+@pytest.mark.parametrize("name", [n for n in ANIMALS if zm.animal(n).foot_posture != "plantigrade"])
+def test_the_fore_digit_fold_leaves_the_shoulder_room(motions, name):
+    """The fold keeps the fingertip on the report's swing path without stretching the forelimb:
+    no library animal's neck has to come down for its forefeet to reach (folding the digit by
+    the whole of alpha_lifted dropped the carpus so far that the horse, donkey, giraffe, sheep
+    and stag were carried 2-7 mm lower)."""
+    assert motions[name].generator.lowered[0, 1] == 0.0
+
+
 def test_bends_match_the_rest_signs(motions):
     m = motions["horse"]
     b = bends(m.skeleton.joint_positions)

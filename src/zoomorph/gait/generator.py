@@ -454,6 +454,23 @@ class WalkResult:
 #: the carpus starts to fold, and as it opens again (between them the digit folds back by
 #: -alpha_lifted at the lifted key).
 DIGIT_STRAIGHT_AT = (0.1, 0.55)
+#: How far the forelimb's digit folds back past straight at the lifted key, as a fraction of
+#: -alpha_lifted (a horse: 10 deg). The fingertip keeps the report's swing path, so a fuller
+#: fold lays digit and metacarpal flatter and drops the carpus: with the whole of alpha_lifted
+#: the horse's elbow came straight at the lifted key (shoulder-wrist at its reach limit) and its
+#: neck was carried 4 mm lower, as were 100 more of 1000 random animals.
+DIGIT_FOLD = 1.0 / 3.0
+assert 0.0 < DIGIT_STRAIGHT_AT[0] < 1.0 / 3.0 < DIGIT_STRAIGHT_AT[1] < 0.6  # between the swing's keys
+
+
+def _side_keys(keys: list[np.ndarray], B: int) -> np.ndarray:
+    """Keys for both sides as one (B, 2, K) array; each key (B,) (both sides alike) or (B, 2)."""
+    out = np.empty((B, 2, len(keys)))
+    for i, v in enumerate(keys):
+        out[:, :, i] = v[:, None] if v.ndim == 1 else v
+    return out
+
+
 #: Lowest toe angle (tip -> MTP above horizontal) at an unguligrade contact.
 MIN_TOE_PITCH = math.radians(2.0)
 
@@ -771,44 +788,45 @@ class WalkGenerator:
             a_keys = [a_c, a_ff, a_ho, a_r, a_l]
             wb_keys = [np.zeros(B), w_ff, w_ho, d]
             b_keys = [b_c, b_ff, b_ho, b_rel]
-            S2 = (B, 2)
             if limb == "fore":
                 # The carpus folds in swing (zoomorph): at the lifted key the metacarpal swings
                 # back by wrist_flex (wb_keys / b_keys below).
                 b_lift = b0[:, None] + p["wrist_flex"][:, None]
                 wb_keys += [d + (1 - d) / 3.0, d + 0.6 * (1 - d)]  # lifted, and the reach key (FACTS.md)
                 b_keys += [np.broadcast_to(b_lift, b_c.shape), b_c]
-            beta_w = np.broadcast_to(np.stack(wb_keys, -1)[:, None], S2 + (len(wb_keys),))
-            ip_beta = PeriodicPchip(beta_w, np.stack(b_keys, -1), kernels=self._k)
-
-            def side(v):
-                """A key for both sides: (B,) or (B, S) -> (B, S)."""
-                return np.broadcast_to(v[:, None] if v.ndim == 1 else v, S2)
+            beta_w = _side_keys(wb_keys, B)
+            ip_beta = PeriodicPchip(beta_w, _side_keys(b_keys, B), kernels=self._k)
 
             if limb == "fore":
                 # The digit folds with the carpus, so that the arc elbow-wrist-MCP-fingertip stays
                 # convex through the swing (report III-B-3): straight on its metacarpal a tenth
                 # into the swing (the fetlock gives up the stance's dorsiflexion as the carpus
-                # starts to fold), folded back past straight by -alpha_lifted at the lifted key,
+                # starts to fold), folded back past straight by -DIGIT_FOLD x alpha_lifted at the
+                # lifted key,
                 # straight again as the carpus opens, and at the reach key set for the contact.
                 # A plantigrade hand (bear, rat: the carpus bent up at rest, the palm flat) keeps
                 # its digits' rest angle on the metacarpals, turned by alpha_lifted at the lifted
                 # key (the extra keys lie on that curve).
+                # w_e lies between the release and lifted keys (interval 3 of the beta keys),
+                # w_l between the lifted and reach keys (interval 4).
                 w_e, w_l = (d + f * (1 - d) for f in DIGIT_STRAIGHT_AT)
-                w_sw = np.stack([side(w_e), side(w_l)], -1)  # (B, S, 2)
-                b_e, b_l = np.moveaxis(ip_beta(w_sw), -1, 0)  # (B, S) each
+                b_e, b_l = ip_beta.in_interval(w_e[:, None], 3), ip_beta.in_interval(w_l[:, None], 4)  # (B, S)
                 w_reach = d + 0.6 * (1 - d)
                 a_rest_lift = a_l + p["wrist_flex"]
-                plain = PeriodicPchip(np.stack(w_keys + [w_reach], -1), np.stack(a_keys[:4] + [a_rest_lift, a_c], -1))
-                p_e, p_l = np.moveaxis(plain(w_sw[:, 0]), -1, 0)  # (B,) each: the same keys on both sides
+                if pl.any():
+                    plain = PeriodicPchip(np.stack(w_keys + [w_reach], -1),
+                                          np.stack(a_keys[:4] + [a_rest_lift, a_c], -1))
+                    p_e, p_l = plain.in_interval(w_e, 3), plain.in_interval(w_l, 4)  # (B,) each
+                else:
+                    p_e = p_l = a_rest_lift  # unused
                 pl2 = pl[:, None]
                 w_keys = [np.zeros(B), w_ff, w_ho, d, w_e, d + (1 - d) / 3.0, w_l, w_reach]
                 a_keys = [a_c, a_ff, a_ho, a_r, np.where(pl2, p_e[:, None], b_e),
-                          np.where(pl2, a_rest_lift[:, None], b_lift - p["alpha_lifted"][:, None]),
+                          np.where(pl2, a_rest_lift[:, None], b_lift - DIGIT_FOLD * p["alpha_lifted"][:, None]),
                           np.where(pl2, p_l[:, None], b_l), a_c]
             self.foot[limb] = dict(
-                w=np.broadcast_to(np.stack(w_keys, -1)[:, None], S2 + (len(w_keys),)),
-                alpha=np.stack([side(a) for a in a_keys], -1),
+                w=_side_keys(w_keys, B),
+                alpha=_side_keys(a_keys, B),
                 beta_w=beta_w,
                 beta=ip_beta.y,
             )

@@ -130,6 +130,16 @@ class PeriodicPchip:
             self._h = np.diff(np.concatenate([self.x, self.x[..., :1] + 1.0], axis=-1), axis=-1)
         return self._h
 
+    def in_interval(self, u: np.ndarray, k: int) -> np.ndarray:
+        """Scalar-valued keys only: the values at phases ``u`` (...) in [0, 1) known to lie in
+        interval ``k`` (x[k] <= u < x[k + 1]), without the interval search; the same numbers as
+        calling it."""
+        if self.V:
+            raise ValueError(f"in_interval: needs scalar keys, these have values of shape {self.V}")
+        s = (u - self.x[..., k]) / self.h[..., k]
+        c = self.coef[..., k, :]
+        return c[..., 0] + s * (c[..., 1] + s * (c[..., 2] + s * c[..., 3]))
+
     def __call__(self, u: np.ndarray) -> np.ndarray:
         u = np.mod(np.asarray(u, dtype=float), 1.0)
         K = self.x.shape[-1]

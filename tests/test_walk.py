@@ -370,6 +370,10 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
     if sk.foot_posture != "plantigrade":  # the fore digit folds back in swing (alpha_lifted < 0)
         for turns in _fore_arc_mid_swing(m.resampled(200)):
             assert np.all(turns[:, 1] < 0), (sk.name, np.degrees(turns[:, 1]))
+    # In stance the carpus does not flex against a dorsiflexed fetlock (a few degrees where the
+    # elbow's pole plane tilts the straight radius out of the sagittal plane).
+    for turns in _fore_arc_stance(m):
+        assert not np.any((turns[:, 0] < math.radians(-3.0)) & (turns[:, 1] > 0)), (sk.name, np.degrees(turns[:, :2]))
 
 
 # Corners hypothesis found (duty 0.75, toe barely lifted): the lowering loop stopped while a
@@ -405,6 +409,35 @@ def test_quality_detects_broken_motion(motions):
     assert any("slip" in p for p in q.problems)
     assert any("bone_drift" in p for p in q.problems)
     assert BOUNDS["slip_m"] == 1e-3
+
+
+def _fore_arc_stance(m):
+    """Per forelimb side: the arc elbow-wrist-MCP-fingertip's turns (N, 4) at its stance frames."""
+    from zoomorph.gait.generator import sagittal_turn
+
+    u = np.mod(m.times * m.params.cadence, 1.0)
+    out = []
+    for s, ph in (("l", m.params.phase_fore_l), ("r", m.params.phase_fore_r)):
+        st = np.mod(u - ph, 1.0) < m.params.duty_factor
+        E, W, M, Fp = (m.positions[st, JOINT[f"{n}_{s}"]] for n in ("elbow", "wrist", "mcp", "fingertip"))
+        out.append(np.stack([sagittal_turn(W - E, M - W), sagittal_turn(M - W, Fp - M), sagittal_turn(Fp - M, E - Fp),
+                             sagittal_turn(E - Fp, W - E)], -1))
+    return out
+
+
+@pytest.mark.parametrize("name", ANIMALS)
+def test_the_carpus_locks_straight_in_stance(motions, name):
+    """Report III-B-3 in stance: the carpus never flexes against the dorsiflexed fetlock (it
+    locks straight, the radius in line with the metacarpal), so the arc elbow-wrist-MCP-fingertip
+    is convex in every stance frame (before the lock, 453 stance frames of the library were not)."""
+    from zoomorph.gait.generator import _convex
+
+    for turns in _fore_arc_stance(motions[name].resampled(240)):
+        assert turns.shape[0] > 20
+        assert np.all(_convex(turns)), np.degrees(turns[~_convex(turns)])
+        # straight to a fifth of a degree (seen): the elbow's pole plane tilts the radius a little
+        # out of the sagittal plane in which the lock lines it up with the metacarpal
+        assert not np.any((turns[:, 0] < math.radians(-0.5)) & (turns[:, 1] > 0)), np.degrees(turns[:, :2])
 
 
 def _fore_arc_mid_swing(m):

@@ -46,6 +46,7 @@ from zoomorph.skeleton.topology import JOINT, JOINT_PARENTS, JOINTS
 REACH = 0.998
 BEND_MARGIN = math.radians(0.5)
 WRIST_LOCK = math.radians(10.0)
+CARPUS_LOCK_ROUNDS = 2
 FLAT_AT = 0.12
 HEEL_OFF_AT = 0.6
 PRE_LAND = 0.08
@@ -556,7 +557,7 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
 
 @_jit
 def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_vec, swing_rest, k_swing, repair,
-                width):
+                width, lock):
     """generator._fore_chain: shoulder, elbow, wrist, mcp, tip, beta, R_scap, reachable, wrist_goal."""
     mcp = _sub(tip, _mul(_dir(alpha, lat_finger), L[4]))
     wrist = _sub(mcp, _mul(_dir(beta, lat_mc), L[3]))
@@ -581,11 +582,34 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
         if it == 0 and not (hit or d > reach):
             break  # an easing the turn cannot reach is dropped
         beta, wrist, ok = nb, nw, hit
+    goal = wrist
     elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
+    if lock and reach_ok and _turn(_sub(end, elbow), _sub(mcp, end)) < 0.0 and _turn(_sub(mcp, end),
+                                                                                     _sub(tip, mcp)) > 0.0:
+        # The carpus locks straight (generator._fore_chain): the radius in line with the metacarpal.
+        el = elbow
+        moved = False
+        for _ in range(CARPUS_LOCK_ROUNDS):
+            ll = L[2] + L[3]
+            ex = mcp[0] - ll * lat_mc
+            dx = ex - shoulder[0]
+            r2 = math.sqrt(max(L[1] * L[1] - dx * dx, 1e-12))
+            s = math.sqrt(max(0.0, 1.0 - lat_mc * lat_mc))
+            hy, hz, hit = _circle_circle(mcp[1], mcp[2], ll * s, shoulder[1], shoulder[2], r2, el[1], el[2])
+            if not hit:
+                break
+            beta = math.atan2(-(mcp[2] - hz), mcp[1] - hy)
+            wrist = _sub(mcp, _mul(_dir(beta, lat_mc), L[3]))
+            R_scap = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(wrist, scap))) - swing_rest)))
+            shoulder = _add(scap, _mv(R_scap, scap_vec))
+            el = (ex, hy, hz)
+            moved = True
+        if moved:
+            elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
     if not reach_ok:
         mcp = _add(end, _mul(_dir(beta, lat_mc), L[3]))
         tip = _add(mcp, _mul(_dir(alpha, lat_finger), L[4]))
-    return shoulder, elbow, end, mcp, tip, beta, R_scap, ok and reach_ok, wrist
+    return shoulder, elbow, end, mcp, tip, beta, R_scap, ok and reach_ok, goal
 
 
 @_jit
@@ -598,12 +622,12 @@ def _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, repai
 
 
 @_jit
-def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair, width):
+def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair, width, lock):
     o = _v3(offs, b, 1, side)
     scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
     return (scap,) + _fore_chain(scap, R_tr, tgt, alpha, beta, _lens(L, b, 1), lat[b, 1, side, 0], lat[b, 1, side, 1],
                                  _v3(pole, b, 1, side), _v3(offs, b, 2, side), sc[b, SWING_REST], sc[b, SCAP_SWING],
-                                 repair, width)
+                                 repair, width, lock)
 
 
 # =========================================================================== rotations
@@ -831,7 +855,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                         so = so_l if side == 0 else so_r
                         scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
                                                                               beta, sc, L, lat, pole, offs, True,
-                                                                              width)
+                                                                              width, w < d)
                         pts = (scap, sh, el, wr, mc, tp)
                         for k in range(6):
                             _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)
@@ -934,7 +958,7 @@ def _probe_foot(b, limb, side, u, sac, R_pe, spine, R_tr, so, sc, L, lat, pole, 
                                                 0.0)
         return _need(top, goal, sc[b, LIM_H]), 0.0 if ok else 1.0
     _, top, _, _, _, _, _, _, ok, goal = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs,
-                                                  True, 0.0)
+                                                  True, 0.0, False)
     return _need(top, goal, sc[b, LIM_F]), 0.0 if ok else 1.0
 
 
@@ -1056,7 +1080,7 @@ def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat
         ok = ok and (_unwrap(ta, sc[b, RB1]) * sc[b, BS1] > BEND_MARGIN)
     else:
         scap, sh, el, wr, mc, tp, _, _, _, _ = _fore_at(b, side, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs,
-                                                        False, 0.0)
+                                                        False, 0.0, False)
         ok = _norm(_sub(wr, sh)) <= sc[b, LIM_F]
         ts = _turn(_sub(sh, scap), _sub(el, sh))
         e = _sub(wr, el)

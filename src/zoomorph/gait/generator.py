@@ -65,6 +65,8 @@ REACH = 0.998
 SOFT_REACH = 0.03
 BEND_MARGIN = math.radians(0.5)
 WRIST_LOCK = math.radians(10.0)
+#: Rounds of the stance carpus lock (the scapula swing follows the straightened wrist).
+CARPUS_LOCK_ROUNDS = 2
 #: The compiled probe looks at the first half of the cycle only when a walk is mirror-symmetric
 #: (its right legs repeat the left ones half a cycle later; ``_kernels._probe``): half the
 #: probe's work. False probes the whole cycle, as the numpy generator does (tests compare the two).
@@ -366,9 +368,11 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair=True, 
 
 
 def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, rest_scap_vec, swing_rest, k_swing,
-                repair=True, iterations=3, soft=0.0):
+                repair=True, iterations=3, soft=0.0, lock=None):
     """Forelimb from its fingertip target up: MCP, wrist, scapula swing, shoulder, elbow;
-    soft as in :func:`_hind_chain`."""
+    soft as in :func:`_hind_chain`; lock (...) bool: where the carpus locks straight rather
+    than flex against a dorsiflexed fetlock (the stance frames), which would bend the arc
+    elbow-wrist-MCP-fingertip both ways (report III-B-3)."""
     mcp = tip - L[..., 4, None] * _dir(alpha, lat_finger)
     wrist = mcp - L[..., 3, None] * _dir(beta, lat_mc)
     reach = REACH * (L[..., 1] + L[..., 2])
@@ -401,11 +405,34 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
         beta = np.where(need, new_beta, beta)
         ok = np.where(need, hit.ok, ok)
         wrist = mcp - L[..., 3, None] * _dir(beta, lat_mc)
+    goal = wrist
     ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
+    if lock is not None and np.any(lock):
+        fix = lock & ik.reachable & (sagittal_turn(ik.end - ik.joint, mcp - ik.end) < 0.0) & (
+            sagittal_turn(mcp - ik.end, tip - mcp) > 0.0)
+        if np.any(fix):
+            elbow = ik.joint
+            for _ in range(CARPUS_LOCK_ROUNDS):
+                # The radius in line with the metacarpal: elbow at the humerus' length from the
+                # shoulder and at radius + metacarpal from the MCP; the scapula follows the wrist.
+                ex = mcp[..., 0] - (L[..., 2] + L[..., 3]) * lat_mc
+                r2 = np.sqrt(np.maximum(L[..., 1] ** 2 - (ex - shoulder[..., 0]) ** 2, 1e-12))
+                s = np.sqrt(np.maximum(0.0, 1.0 - lat_mc**2))
+                hit = circle_circle(mcp[..., 1:], (L[..., 2] + L[..., 3]) * s, shoulder[..., 1:], r2, elbow[..., 1:])
+                b2 = _below(np.concatenate([np.zeros_like(ex)[..., None], mcp[..., 1:] - hit.point], -1))
+                w2 = mcp - L[..., 3, None] * _dir(b2, lat_mc)
+                fix = fix & hit.ok
+                beta = np.where(fix, b2, beta)
+                wrist = np.where(fix[..., None], w2, wrist)
+                R2 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, wrist - scap)) - swing_rest))
+                R_scap = np.where(fix[..., None, None], R2, R_scap)
+                shoulder = np.where(fix[..., None], scap + _mv(R2, rest_scap_vec), shoulder)
+                elbow = np.concatenate([ex[..., None], hit.point], -1)
+            ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
     mcp = np.where(ik.reachable[..., None], mcp, ik.end + L[..., 3, None] * _dir(beta, lat_mc))
     tip = np.where(ik.reachable[..., None], tip, mcp + L[..., 4, None] * _dir(alpha, lat_finger))
     return dict(shoulder=shoulder, elbow=ik.joint, wrist=ik.end, mcp=mcp, tip=tip, beta=beta, R_scap=R_scap,
-                reachable=ok & ik.reachable, ik_error=ik.error, wrist_goal=wrist)
+                reachable=ok & ik.reachable, ik_error=ik.error, wrist_goal=goal)
 
 
 def _turns_hind(c):
@@ -834,7 +861,7 @@ class WalkGenerator:
             fk["ip_alpha"] = PeriodicPchip(fk["w"], fk["alpha"], kernels=self._k)
             fk["ip_beta"] = ip_beta
 
-    def _chain(self, limb, body, alpha, beta, tgt, repair=True, soft=0.0):
+    def _chain(self, limb, body, alpha, beta, tgt, repair=True, soft=0.0, lock=None):
         """Limb chains for both sides at the frames of ``body`` (B, N); alpha, beta: (B, S, N);
         tgt: (B, S, N, 3); soft: (B, S, N) soft reach widths. (Key poses with candidate axes go
         through :meth:`_chain_keys`.)"""
@@ -853,7 +880,7 @@ class WalkGenerator:
         ch = _fore_chain(scap, R_th, tgt, alpha, beta, rig.lengths_fore[:, None, None], rig.lat_finger[:, :, None],
                          rig.lat_metacarpal[:, :, None], rig.pole_elbow[:, :, None], self.off["scap_vec"][:, :, None],
                          rig.swing_rest[:, None, None], self.p["scapula_swing"][:, None, None], repair=repair,
-                         soft=soft)
+                         soft=soft, lock=lock)
         ch["scap"] = np.broadcast_to(scap, ch["shoulder"].shape)
         return ch
 
@@ -969,7 +996,8 @@ class WalkGenerator:
         beta = fk["ip_beta"](w) - pitch
         li = 0 if limb == "hind" else 1
         width = self.soft[:, li, None, None] * stance_window(w, self.p["duty_factor"][:, None, None]) if soft else 0.0
-        return self._chain(limb, body, alpha, beta, tgt, soft=width)
+        lock = (w < self.p["duty_factor"][:, None, None]) if soft else None
+        return self._chain(limb, body, alpha, beta, tgt, soft=width, lock=lock)
 
     def _reach_deficit(self, active: np.ndarray, n: int = 96):
         """How far (m) pelvis and neck must come down so that every foot is reachable over the

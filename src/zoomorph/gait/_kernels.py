@@ -234,6 +234,12 @@ def _turn(a, b):
 
 
 @_jit
+def _cross_yz(a, b):
+    """generator._cross_yz: the sign of _turn."""
+    return a[1] * b[2] - a[2] * b[1]
+
+
+@_jit
 def _unwrap(turn, rest):
     return rest + np.mod(turn - rest + np.pi, 2 * np.pi) - np.pi
 
@@ -584,8 +590,8 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
         beta, wrist, ok = nb, nw, hit
     goal = wrist
     elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
-    if lock and reach_ok and _turn(_sub(end, elbow), _sub(mcp, end)) < 0.0 and _turn(_sub(mcp, end),
-                                                                                     _sub(tip, mcp)) > 0.0:
+    if lock and reach_ok and _cross_yz(_sub(end, elbow), _sub(mcp, end)) < 0.0 and _cross_yz(
+            _sub(mcp, end), _sub(tip, mcp)) > 0.0:
         # The carpus locks straight (generator._fore_chain): the radius in line with the metacarpal.
         el = elbow
         moved = False

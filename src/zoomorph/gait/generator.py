@@ -116,6 +116,11 @@ def sagittal_turn(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.arctan2(cross, dot)
 
 
+def _cross_yz(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The (y, z) cross product a_y b_z - a_z b_y: the sign of :func:`sagittal_turn`."""
+    return a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+
+
 def _below(d: np.ndarray) -> np.ndarray:
     """Angle below the forward horizontal, atan2(-dz, dy)."""
     return np.arctan2(-d[..., 2], d[..., 1])
@@ -408,8 +413,9 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
     goal = wrist
     ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
     if lock is not None and np.any(lock):
-        fix = lock & ik.reachable & (sagittal_turn(ik.end - ik.joint, mcp - ik.end) < 0.0) & (
-            sagittal_turn(mcp - ik.end, tip - mcp) > 0.0)
+        # turn signs as cross-product signs (sagittal_turn < 0 <=> cross < 0 for turns short of 180 deg)
+        fix = lock & ik.reachable & (_cross_yz(ik.end - ik.joint, mcp - ik.end) < 0.0) & (
+            _cross_yz(mcp - ik.end, tip - mcp) > 0.0)
         if np.any(fix):
             elbow = ik.joint
             for _ in range(CARPUS_LOCK_ROUNDS):

@@ -507,7 +507,8 @@ def _circle_circle(c1y, c1z, r1, c2y, c2z, r2, py, pz):
     p1y, p1z = by + h * ny, bz + h * nz
     p2y, p2z = by - h * ny, bz - h * nz
     if ok:
-        if math.hypot(p1y - py, p1z - pz) <= math.hypot(p2y - py, p2z - pz):
+        # squared distances: the same choice as comparing the distances (barring a tie to the ulp)
+        if (p1y - py) ** 2 + (p1z - pz) ** 2 <= (p2y - py) ** 2 + (p2z - pz) ** 2:
             return p1y, p1z, True
         return p2y, p2z, True
     f = 1.0 if d > r1 + r2 else -1.0
@@ -562,6 +563,33 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
 
 
 @_jit
+def _carpus_lock(scap, R_th, mcp, beta, wrist, elbow, shoulder, R_scap, L, lat_mc, scap_vec, swing_rest, k_swing):
+    """The carpus locks straight (generator._fore_chain): the radius in line with the metacarpal,
+    the scapula following the wrist. Returns whether it moved, and beta, wrist, shoulder, R_scap."""
+    el = elbow
+    moved = False
+    ll = L[2] + L[3]
+    s = math.sqrt(max(0.0, 1.0 - lat_mc * lat_mc))
+    for _ in range(CARPUS_LOCK_ROUNDS):
+        ex = mcp[0] - ll * lat_mc
+        dx = ex - shoulder[0]
+        r2 = math.sqrt(max(L[1] * L[1] - dx * dx, 1e-12))
+        hy, hz, hit = _circle_circle(mcp[1], mcp[2], ll * s, shoulder[1], shoulder[2], r2, el[1], el[2])
+        if not hit:
+            break
+        # the metacarpal's direction from the circle point (its angle, atan2, for the caller)
+        vy, vz = mcp[1] - hy, mcp[2] - hz
+        r = math.sqrt(vy * vy + vz * vz)
+        beta = math.atan2(-vz, vy)
+        wrist = (mcp[0] - L[3] * lat_mc, mcp[1] - L[3] * (s * (vy / r)), mcp[2] - L[3] * (s * (vz / r)))
+        R_scap = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(wrist, scap))) - swing_rest)))
+        shoulder = _add(scap, _mv(R_scap, scap_vec))
+        el = (ex, hy, hz)
+        moved = True
+    return moved, beta, wrist, shoulder, R_scap
+
+
+@_jit
 def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_vec, swing_rest, k_swing, repair,
                 width, lock):
     """generator._fore_chain: shoulder, elbow, wrist, mcp, tip, beta, R_scap, reachable, wrist_goal."""
@@ -592,24 +620,8 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
     elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
     if lock and reach_ok and _cross_yz(_sub(end, elbow), _sub(mcp, end)) < 0.0 and _cross_yz(
             _sub(mcp, end), _sub(tip, mcp)) > 0.0:
-        # The carpus locks straight (generator._fore_chain): the radius in line with the metacarpal.
-        el = elbow
-        moved = False
-        for _ in range(CARPUS_LOCK_ROUNDS):
-            ll = L[2] + L[3]
-            ex = mcp[0] - ll * lat_mc
-            dx = ex - shoulder[0]
-            r2 = math.sqrt(max(L[1] * L[1] - dx * dx, 1e-12))
-            s = math.sqrt(max(0.0, 1.0 - lat_mc * lat_mc))
-            hy, hz, hit = _circle_circle(mcp[1], mcp[2], ll * s, shoulder[1], shoulder[2], r2, el[1], el[2])
-            if not hit:
-                break
-            beta = math.atan2(-(mcp[2] - hz), mcp[1] - hy)
-            wrist = _sub(mcp, _mul(_dir(beta, lat_mc), L[3]))
-            R_scap = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(wrist, scap))) - swing_rest)))
-            shoulder = _add(scap, _mv(R_scap, scap_vec))
-            el = (ex, hy, hz)
-            moved = True
+        moved, beta, wrist, shoulder, R_scap = _carpus_lock(scap, R_th, mcp, beta, wrist, elbow, shoulder, R_scap, L,
+                                                            lat_mc, scap_vec, swing_rest, k_swing)
         if moved:
             elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
     if not reach_ok:

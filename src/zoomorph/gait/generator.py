@@ -425,8 +425,10 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
                 r2 = np.sqrt(np.maximum(L[..., 1] ** 2 - (ex - shoulder[..., 0]) ** 2, 1e-12))
                 s = np.sqrt(np.maximum(0.0, 1.0 - lat_mc**2))
                 hit = circle_circle(mcp[..., 1:], (L[..., 2] + L[..., 3]) * s, shoulder[..., 1:], r2, elbow[..., 1:])
-                b2 = _below(np.concatenate([np.zeros_like(ex)[..., None], mcp[..., 1:] - hit.point], -1))
-                w2 = mcp - L[..., 3, None] * _dir(b2, lat_mc)
+                v = mcp[..., 1:] - hit.point  # the metacarpal's direction in (y, z)
+                b2 = np.arctan2(-v[..., 1], v[..., 0])
+                r = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])[..., None]
+                w2 = mcp - L[..., 3, None] * np.concatenate([lat_mc[..., None] * np.ones_like(r), s[..., None] * (v / r)], -1)
                 fix = fix & hit.ok
                 beta = np.where(fix, b2, beta)
                 wrist = np.where(fix[..., None], w2, wrist)

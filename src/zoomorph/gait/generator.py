@@ -55,6 +55,11 @@ HIND = ("hip", "knee", "ankle", "mtp", "toe_tip")
 FORE = ("scapula_end", "shoulder", "elbow", "wrist", "mcp", "fingertip")
 _HIND_IDX = np.array([[JOINT[f"{n}_{s}"] for n in HIND] for s in SIDES])  # (S, 5)
 _FORE_IDX = np.array([[JOINT[f"{n}_{s}"] for n in FORE] for s in SIDES])  # (S, 6)
+#: The limb bones whose rest frames the kernels need, as (parent joints, child joints): hip to
+#: toe tip, shoulder to fingertip (the scapula's rotation is the thorax's swung).
+_LIMB_BONES = tuple(np.array(v) for v in zip(*(
+    [(a, b) for row in _HIND_IDX for a, b in zip(row[:-1], row[1:])]
+    + [(a, b) for row in _FORE_IDX for a, b in zip(row[1:-1], row[2:])])))
 #: Reach margin: a leg is never stretched beyond this fraction of its full length.
 REACH = 0.998
 #: Width of the soft reach zone, as a fraction of the leg's full length: during stance a
@@ -258,11 +263,12 @@ def _bob_keys(c_a, c_b, d, up, down):
     gap = np.mod(ub - ua, 1.0)
     da = np.mod(ua + 0.5 * gap, 1.0)  # halfway from a's up to b's up
     db = np.mod(ub + 0.5 * (1.0 - gap), 1.0)
-    x = np.stack([ua, da, ub, db], -1)
-    v = np.stack([up, down, up, down], -1)
-    roll = np.broadcast_to(np.array([1.0, 0.0, -1.0, 0.0]), x.shape)
-    order = np.argsort(x, -1)
-    return (np.take_along_axis(x, order, -1), np.take_along_axis(v, order, -1), np.take_along_axis(roll, order, -1))
+    keys = np.empty((3,) + ua.shape + (4,))  # knots, values, roll signs
+    keys[0, ..., 0], keys[0, ..., 1], keys[0, ..., 2], keys[0, ..., 3] = ua, da, ub, db
+    keys[1, ..., 0], keys[1, ..., 2], keys[1, ..., 1], keys[1, ..., 3] = up, up, down, down
+    keys[2] = (1.0, 0.0, -1.0, 0.0)
+    x, v, roll = np.take_along_axis(keys, np.argsort(keys[0], -1)[None], -1)
+    return x, v, roll
 
 
 def _pitch_cs(offset: np.ndarray, dz_target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -1082,14 +1088,14 @@ class WalkGenerator:
         k, rig, p, B = self._k, self.rig, self.p, self.B
         rest = np.ascontiguousarray(rig.rest, float)
         frames = np.zeros((B, J, 3, 3))
-        pairs = [(a, b) for row in _HIND_IDX for a, b in zip(row[:-1], row[1:])]
-        pairs += [(a, b) for row in _FORE_IDX for a, b in zip(row[1:-1], row[2:])]
-        ia = np.array([a for a, _ in pairs])
-        ib = np.array([b for _, b in pairs])
+        ia, ib = _LIMB_BONES
         e1 = _unit(rest[:, ib] - rest[:, ia])
         lx = np.array([1.0, 0.0, 0.0])
         e2 = _unit(lx - np.sum(lx * e1, -1, keepdims=True) * e1)
-        frames[:, ia] = np.stack([e1, e2, np.cross(e1, e2)], -2)  # rows e1, e2, e3
+        frames[:, ia, 0], frames[:, ia, 1] = e1, e2  # rows e1, e2, e3 = e1 x e2
+        frames[:, ia, 2, 0] = e1[..., 1] * e2[..., 2] - e1[..., 2] * e2[..., 1]
+        frames[:, ia, 2, 1] = e1[..., 2] * e2[..., 0] - e1[..., 0] * e2[..., 2]
+        frames[:, ia, 2, 2] = e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0]
         L = np.zeros((B, 2, 5))
         L[:, 0, :4] = rig.lengths_hind
         L[:, 1] = rig.lengths_fore

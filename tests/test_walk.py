@@ -598,6 +598,44 @@ def test_walk_params_batch_equals_walk_params_one_by_one(kw):
         assert astuple(p) == astuple(q)
 
 
+_NUMERIC_FIELDS = [f.name for f in __import__("dataclasses").fields(WalkParams) if f.metadata["kind"] != "name"]
+
+
+@settings(max_examples=300, deadline=None)
+@given(field=st.sampled_from(_NUMERIC_FIELDS),
+       value=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-3.0, 3.0), st.just(1.0)),
+       speed=st.floats(0.05, 6.0))
+def test_surely_valid_rows_pass_the_checks(field, value, speed):
+    """walk_params_batch skips WalkParams.check only for rows surely_valid calls sure: those
+    must pass the checks (values at, near and past the range bounds, NaN, infinities, a
+    Froude number near 1)."""
+    from dataclasses import asdict
+
+    from zoomorph.gait.params import surely_valid
+
+    p = WalkParams().replace(speed=speed)
+    p = p.replace(**{field: value})
+    cols = asdict(p)
+    if surely_valid(cols, 1)[0]:
+        assert p.problems() == []
+
+
+def test_surely_valid_is_sure_of_every_library_walk():
+    """The shortcut applies to the walks a batch gives: every library animal's parameters,
+    and a value just past a bound is not sure."""
+    from dataclasses import asdict
+
+    from zoomorph.gait.params import surely_valid
+
+    ps = [walk_params(sk)[0] for sk in zm.animals()]
+    cols = {k: np.array([asdict(p)[k] for p in ps]) if isinstance(asdict(ps[0])[k], float) else asdict(ps[0])[k]
+            for k in asdict(ps[0])}
+    assert surely_valid(cols, len(ps)).all()
+    cols["duty_factor"] = cols["duty_factor"].copy()
+    cols["duty_factor"][3] = 1.5
+    assert list(np.nonzero(~surely_valid(cols, len(ps)))[0]) == [3]
+
+
 def test_walk_params_batch_names_the_animal_a_speed_does_not_suit():
     from zoomorph.gait.api import walk_params_batch
 

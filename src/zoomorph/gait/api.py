@@ -9,7 +9,7 @@ import numpy as np
 
 from zoomorph.errors import ZoomorphError, as_number
 from zoomorph.gait.generator import WalkGenerator
-from zoomorph.gait.params import G, WalkParams
+from zoomorph.gait.params import G, WalkParams, surely_valid
 from zoomorph.gait.references import choose_reference, choose_references, reference_walk
 from zoomorph.gait.similarity import MIN_DUTY, at_speed, scaled_fields, speed_change, transfer
 from zoomorph.motion import Motion, pose_from_result
@@ -119,11 +119,12 @@ def walk_params_batch(skeletons, *, speed: float | None = None, froude: float | 
             cols["speed"], cols["walk_ratio"], cols["duty_factor"] = v, ratio, np.minimum(duty, 0.95)
         cols["reference"] = name
         arrays = {k: c for k, c in cols.items() if isinstance(c, np.ndarray)}
+        sure = surely_valid(cols, len(sel))  # the others go through WalkParams.check
         for j, i in enumerate(sel):
             kw = dict(cols)
             for k, c in arrays.items():
                 kw[k] = float(c[j])
-            out[i] = WalkParams(**kw).check()
+            out[i] = WalkParams(**kw) if sure[j] else WalkParams(**kw).check()
         lams[sel], taus[sel] = lam, tau
     return out, list(refs), lams, taus  # type: ignore[return-value]
 

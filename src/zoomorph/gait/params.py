@@ -13,6 +13,8 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
+import numpy as np
+
 from zoomorph.errors import Problem, ValidationError
 
 G = 9.81  # m/s^2, the report's g
@@ -211,6 +213,29 @@ class WalkParams:
 #: (name, file key, kind, lo, hi, unit, optional).
 _CHECKS = tuple((f.name, f.name + ("_deg" if f.metadata["kind"] == ANGLE else ""), f.metadata["kind"], f.metadata["lo"],
                  f.metadata["hi"], f.metadata["unit"], f.metadata["optional"]) for f in fields(WalkParams))
+
+
+def surely_valid(columns: dict[str, Any], n: int) -> np.ndarray:
+    """(n,) True for the rows of a batch of walk parameters (``columns``: field name -> a
+    value for all rows or an (n,) array) that certainly pass :meth:`WalkParams.problems`:
+    every number finite and within its range, and a Froude number clearly below 1.
+    A row that is not sure still has to go through :meth:`WalkParams.check` (which gives the
+    error, or passes it after all); this only spares the sure ones the per-field Python loop."""
+    sure = np.ones(n, bool)
+    for name, _key, kind, lo, hi, _unit, optional in _CHECKS:
+        v = columns[name]
+        if kind == NAME:
+            sure &= isinstance(v, str)
+            continue
+        if v is None and optional:
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.ndarray)):
+            return np.zeros(n, bool)
+        a = np.asarray(v, float)
+        sure &= np.isfinite(a) & (a >= lo) & (a <= hi)  # the same comparisons as problems()
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # such rows are not sure anyway
+        fr = np.asarray(columns["speed"], float) ** 2 / (G * np.asarray(columns["hip_height"], float))
+        return sure & (fr < 1.0 - 1e-9)
 
 
 def field_specs() -> list[dict[str, Any]]:

@@ -20,6 +20,7 @@ Array shapes: B animals, F frames, S = 2 sides (l, r), J rig joints, K keys.
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 from dataclasses import dataclass, fields, replace
@@ -666,9 +667,15 @@ class WalkGenerator:
         first access)."""
         if self._params_used is None:
             out = list(self._params_given)
-            for b in self._adjusted:
-                out[b] = replace(out[b], **{k: float(self.p[k][b]) for k in (
-                    "pelvis_up", "pelvis_down", "neck_up", "neck_down", "head_up", "head_down")})
+            keys = ("pelvis_up", "pelvis_down", "neck_up", "neck_down", "head_up", "head_down")
+            cols = [self.p[k][self._adjusted].tolist() for k in keys]
+            for i, b in enumerate(self._adjusted.tolist()):
+                # dataclasses.replace without re-running __init__ (WalkParams is a frozen
+                # dataclass with no __post_init__): a copy with the six carriage offsets set
+                q = copy.copy(out[b])
+                for k, c in zip(keys, cols):
+                    object.__setattr__(q, k, c[i])
+                out[b] = q
             self._params_used = out
         return self._params_used
 

@@ -54,13 +54,18 @@ def vector_from_skeleton(sk: Skeleton | Sequence[Skeleton], form: str = "relativ
     """``(82,)`` vector of one skeleton, or ``(B, 82)`` of a sequence, in ``form``
     ``'relative'`` (report: offsets from the parent) or ``'absolute'``."""
     if not isinstance(sk, Skeleton):
-        return np.stack([vector_from_skeleton(s, form) for s in sk])
-    loc = sk.locations
+        sks = list(sk)
+        if not sks:
+            return np.empty((0, VECTOR_SIZE))
+        loc = np.stack([s.locations for s in sks])  # (B, 21, 3): one array operation for the batch
+        sizes = np.stack([s.sizes for s in sks])
+    else:
+        loc, sizes = sk.locations, sk.sizes
     if form == "relative":
         loc = relative_from_absolute(loc)
     elif form != "absolute":
         raise ValueError(f"form must be 'relative' or 'absolute', got {form!r}")
-    return np.concatenate([loc.reshape(-1), sk.sizes])
+    return np.concatenate([loc.reshape(loc.shape[:-2] + (-1,)), sizes], -1)
 
 
 def split_vector(v: np.ndarray, form: str = "relative") -> tuple[np.ndarray, np.ndarray]:

@@ -370,10 +370,12 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
     if sk.foot_posture != "plantigrade":  # the fore digit folds back in swing (alpha_lifted < 0)
         for turns in _fore_arc_mid_swing(m.resampled(200)):
             assert np.all(turns[:, 1] < 0), (sk.name, np.degrees(turns[:, 1]))
-    # In stance the carpus does not flex against a dorsiflexed fetlock (a few degrees where the
-    # elbow's pole plane tilts the straight radius out of the sagittal plane).
+    # Where the carpus lock holds fully, the carpus does not flex against a dorsiflexed fetlock
+    # (the secant step leaves hundredths of a degree; a degree where that step cannot improve).
     for turns in _fore_arc_stance(m):
-        assert not np.any((turns[:, 0] < math.radians(-3.0)) & (turns[:, 1] > 0)), (sk.name, np.degrees(turns[:, :2]))
+        assert not np.any((turns[:, 0] < math.radians(-1.0)) & (turns[:, 1] > 0)), (sk.name, np.degrees(turns[:, :2]))
+    # and the lock does not make the carpus jump
+    assert max(_carpus_steps_in_stance(m.resampled(480))) < 4.0, sk.name
 
 
 # Corners hypothesis found (duty 0.75, toe barely lifted): the lowering loop stopped while a
@@ -412,27 +414,52 @@ def test_quality_detects_broken_motion(motions):
 
 
 def _fore_arc_stance(m):
-    """Per forelimb side: the arc elbow-wrist-MCP-fingertip's turns (N, 4) at its stance frames."""
-    from zoomorph.gait.generator import sagittal_turn
+    """Per forelimb side: the arc elbow-wrist-MCP-fingertip's turns (N, 4) at the stance frames
+    where the carpus lock holds fully (past its easing in and out)."""
+    from zoomorph.gait.generator import carpus_lock, sagittal_turn
 
     u = np.mod(m.times * m.params.cadence, 1.0)
     out = []
     for s, ph in (("l", m.params.phase_fore_l), ("r", m.params.phase_fore_r)):
-        st = np.mod(u - ph, 1.0) < m.params.duty_factor
+        lock = carpus_lock(np.mod(u - ph, 1.0), m.params.duty_factor)
+        st = lock == 1.0
         E, W, M, Fp = (m.positions[st, JOINT[f"{n}_{s}"]] for n in ("elbow", "wrist", "mcp", "fingertip"))
         out.append(np.stack([sagittal_turn(W - E, M - W), sagittal_turn(M - W, Fp - M), sagittal_turn(Fp - M, E - Fp),
                              sagittal_turn(E - Fp, W - E)], -1))
     return out
 
 
+def _carpus_steps_in_stance(m):
+    """Per forelimb side: the carpus turn's largest change (deg) from one frame to the next
+    within the stance."""
+    from zoomorph.gait.generator import sagittal_turn
+
+    u = np.mod(m.times * m.params.cadence, 1.0)
+    out = []
+    for s, ph in (("l", m.params.phase_fore_l), ("r", m.params.phase_fore_r)):
+        w = np.mod(u - ph, 1.0)
+        o = np.argsort(w)
+        E, W, M = (m.positions[o, JOINT[f"{n}_{s}"]] for n in ("elbow", "wrist", "mcp"))
+        c = np.degrees(sagittal_turn(W - E, M - W))
+        st = w[o] < m.params.duty_factor
+        out.append(float(np.abs(np.diff(c))[st[1:] & st[:-1]].max()))
+    return out
+
+
 @pytest.mark.parametrize("name", ANIMALS)
 def test_the_carpus_locks_straight_in_stance(motions, name):
-    """Report III-B-3 in stance: the carpus never flexes against the dorsiflexed fetlock (it
+    """Report III-B-3 in stance: the carpus does not flex against the dorsiflexed fetlock (it
     locks straight, the radius in line with the metacarpal), so the arc elbow-wrist-MCP-fingertip
-    is convex in every stance frame (before the lock, 453 stance frames of the library were not)."""
+    is convex in every stance frame past the lock's easing in and out over the first and last
+    tenth of the stance (before the lock, 453 stance frames of the library were not convex),
+    and the easing keeps the carpus from jumping."""
     from zoomorph.gait.generator import _convex
 
-    for turns in _fore_arc_stance(motions[name].resampled(240)):
+    m = motions[name].resampled(240)
+    # the carpus moves in stance by at most 2.5 deg per 1/480 of the cycle (the rat's
+    # plantigrade hand, 1.8 deg; a carpus that locked at once at contact jumped by 7 deg)
+    assert max(_carpus_steps_in_stance(motions[name].resampled(480))) < 2.5
+    for turns in _fore_arc_stance(m):
         assert turns.shape[0] > 20
         assert np.all(_convex(turns)), np.degrees(turns[~_convex(turns)])
         # straight to a fifth of a degree (seen): the elbow's pole plane tilts the radius a little

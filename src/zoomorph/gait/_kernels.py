@@ -47,6 +47,7 @@ REACH = 0.998
 BEND_MARGIN = math.radians(0.5)
 WRIST_LOCK = math.radians(10.0)
 CARPUS_LOCK_ROUNDS = 2
+CARPUS_LOCK_RAMP = 0.1
 FLAT_AT = 0.12
 HEEL_OFF_AT = 0.6
 PRE_LAND = 0.08
@@ -466,6 +467,14 @@ def _two_bone(root, target, l1, l2, pole):
 
 
 @_jit
+def _carpus_strength(w, d):
+    """generator.carpus_lock."""
+    if w < d:
+        return _smooth(min(w, d - w) / (CARPUS_LOCK_RAMP * d))
+    return 0.0
+
+
+@_jit
 def _window(w, d):
     """generator.stance_window."""
     if w < d:
@@ -563,30 +572,39 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
 
 
 @_jit
-def _carpus_lock(scap, R_th, mcp, beta, wrist, elbow, shoulder, R_scap, L, lat_mc, scap_vec, swing_rest, k_swing):
-    """The carpus locks straight (generator._fore_chain): the radius in line with the metacarpal,
-    the scapula following the wrist. Returns whether it moved, and beta, wrist, shoulder, R_scap."""
+def _carpus_lock(scap, R_th, mcp, beta, wrist, elbow, shoulder, R_scap, L, lat_mc, scap_vec, swing_rest, k_swing,
+                 turn):
+    """The carpus locks (generator._fore_chain): elbow, radius and metacarpal at carpus turn
+    ``turn`` (0: straight), the scapula following the wrist. Returns whether it moved, whether
+    every round did, and beta, wrist, shoulder, R_scap."""
     el = elbow
     moved = False
-    ll = L[2] + L[3]
+    complete = True
+    lr, lm = L[2], L[3]
+    cc, sc = math.cos(turn), math.sin(turn)
+    D = math.sqrt(lr * lr + lm * lm + 2.0 * lr * lm * cc)
+    cphi, sphi = (lr + lm * cc) / D, lm * sc / D
+    cpsi, spsi = cc * cphi + sc * sphi, sc * cphi - cc * sphi
     s = math.sqrt(max(0.0, 1.0 - lat_mc * lat_mc))
+    ex = mcp[0] - (lr + lm) * lat_mc
     for _ in range(CARPUS_LOCK_ROUNDS):
-        ex = mcp[0] - ll * lat_mc
         dx = ex - shoulder[0]
         r2 = math.sqrt(max(L[1] * L[1] - dx * dx, 1e-12))
-        hy, hz, hit = _circle_circle(mcp[1], mcp[2], ll * s, shoulder[1], shoulder[2], r2, el[1], el[2])
+        hy, hz, hit = _circle_circle(mcp[1], mcp[2], D * s, shoulder[1], shoulder[2], r2, el[1], el[2])
         if not hit:
+            complete = False
             break
-        # the metacarpal's direction from the circle point (its angle, atan2, for the caller)
-        vy, vz = mcp[1] - hy, mcp[2] - hz
+        vy, vz = mcp[1] - hy, mcp[2] - hz  # elbow -> MCP
         r = math.sqrt(vy * vy + vz * vz)
-        beta = math.atan2(-vz, vy)
-        wrist = (mcp[0] - L[3] * lat_mc, mcp[1] - L[3] * (s * (vy / r)), mcp[2] - L[3] * (s * (vz / r)))
+        vy, vz = vy / r, vz / r
+        my, mz = vy * cpsi - vz * spsi, vy * spsi + vz * cpsi  # the metacarpal's direction
+        beta = math.atan2(-mz, my)
+        wrist = (mcp[0] - lm * lat_mc, mcp[1] - lm * (s * my), mcp[2] - lm * (s * mz))
         R_scap = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(wrist, scap))) - swing_rest)))
         shoulder = _add(scap, _mv(R_scap, scap_vec))
         el = (ex, hy, hz)
         moved = True
-    return moved, beta, wrist, shoulder, R_scap
+    return moved, complete, beta, wrist, shoulder, R_scap
 
 
 @_jit
@@ -618,12 +636,30 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
         beta, wrist, ok = nb, nw, hit
     goal = wrist
     elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
-    if lock and reach_ok and _cross_yz(_sub(end, elbow), _sub(mcp, end)) < 0.0 and _cross_yz(
+    if lock > 0.0 and reach_ok and _cross_yz(_sub(end, elbow), _sub(mcp, end)) < 0.0 and _cross_yz(
             _sub(mcp, end), _sub(tip, mcp)) > 0.0:
-        moved, beta, wrist, shoulder, R_scap = _carpus_lock(scap, R_th, mcp, beta, wrist, elbow, shoulder, R_scap, L,
-                                                            lat_mc, scap_vec, swing_rest, k_swing)
+        c0 = _turn(_sub(end, elbow), _sub(mcp, end))
+        turn = c0 * (1.0 - lock)
+        beta0 = beta
+        moved, complete, beta, wrist, shoulder, R_scap = _carpus_lock(scap, R_th, mcp, beta, wrist, elbow, shoulder,
+                                                                      R_scap, L, lat_mc, scap_vec, swing_rest,
+                                                                      k_swing, turn)
         if moved:
             elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
+        if complete:
+            # one secant step in the metacarpal angle (generator._fore_chain)
+            f1 = _turn(_sub(end, elbow), _sub(mcp, end)) - turn
+            f0 = c0 - turn
+            if abs(f1 - f0) > 1e-12:
+                b3 = beta - f1 * (beta - beta0) / (f1 - f0)
+                w3 = _sub(mcp, _mul(_dir(b3, lat_mc), L[3]))
+                R3 = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(w3, scap))) - swing_rest)))
+                s3 = _add(scap, _mv(R3, scap_vec))
+                el3, end3, ok3 = _two_bone(s3, w3, L[1], L[2], _mv(R_th, pole))
+                f3 = _turn(_sub(end3, el3), _sub(mcp, end3)) - turn
+                if ok3 and abs(f3) < abs(f1):
+                    beta, wrist, R_scap, shoulder = b3, w3, R3, s3
+                    elbow, end, reach_ok = el3, end3, ok3
     if not reach_ok:
         mcp = _add(end, _mul(_dir(beta, lat_mc), L[3]))
         tip = _add(mcp, _mul(_dir(alpha, lat_finger), L[4]))
@@ -873,7 +909,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                         so = so_l if side == 0 else so_r
                         scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
                                                                               beta, sc, L, lat, pole, offs, True,
-                                                                              width, w < d)
+                                                                              width, _carpus_strength(w, d))
                         pts = (scap, sh, el, wr, mc, tp)
                         for k in range(6):
                             _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)
@@ -976,7 +1012,7 @@ def _probe_foot(b, limb, side, u, sac, R_pe, spine, R_tr, so, sc, L, lat, pole, 
                                                 0.0)
         return _need(top, goal, sc[b, LIM_H]), 0.0 if ok else 1.0
     _, top, _, _, _, _, _, _, ok, goal = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs,
-                                                  True, 0.0, False)
+                                                  True, 0.0, 0.0)
     return _need(top, goal, sc[b, LIM_F]), 0.0 if ok else 1.0
 
 
@@ -1098,7 +1134,7 @@ def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat
         ok = ok and (_unwrap(ta, sc[b, RB1]) * sc[b, BS1] > BEND_MARGIN)
     else:
         scap, sh, el, wr, mc, tp, _, _, _, _ = _fore_at(b, side, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs,
-                                                        False, 0.0, False)
+                                                        False, 0.0, 0.0)
         ok = _norm(_sub(wr, sh)) <= sc[b, LIM_F]
         ts = _turn(_sub(sh, scap), _sub(el, sh))
         e = _sub(wr, el)

@@ -30,7 +30,7 @@ from typing import Sequence
 import numpy as np
 
 from zoomorph._quat import quat_from_matrix
-from zoomorph.gait.ik import circle_circle, two_bone_ik
+from zoomorph.gait.ik import TwoBoneIK, circle_circle, two_bone_ik
 from zoomorph.gait.interp import PeriodicPchip, hermite
 from zoomorph.gait.params import ANGLE, NAME, WalkParams
 from zoomorph.skeleton.model import Skeleton
@@ -73,6 +73,9 @@ BEND_MARGIN = math.radians(0.5)
 WRIST_LOCK = math.radians(10.0)
 #: Rounds of the stance carpus lock (the scapula swing follows the straightened wrist).
 CARPUS_LOCK_ROUNDS = 2
+#: The carpus lock eases in over this fraction of the stance after contact, and out over the
+#: same before lift-off, so that a carpus flexed at contact straightens without a jump.
+CARPUS_LOCK_RAMP = 0.1
 #: The compiled probe looks at the first half of the cycle only when a walk is mirror-symmetric
 #: (its right legs repeat the left ones half a cycle later; ``_kernels._probe``): half the
 #: probe's work. False probes the whole cycle, as the numpy generator does (tests compare the two).
@@ -382,9 +385,9 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair=True, 
 def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, rest_scap_vec, swing_rest, k_swing,
                 repair=True, iterations=3, soft=0.0, lock=None):
     """Forelimb from its fingertip target up: MCP, wrist, scapula swing, shoulder, elbow;
-    soft as in :func:`_hind_chain`; lock (...) bool: where the carpus locks straight rather
-    than flex against a dorsiflexed fetlock (the stance frames), which would bend the arc
-    elbow-wrist-MCP-fingertip both ways (report III-B-3)."""
+    soft as in :func:`_hind_chain`; lock (...) in [0, 1]: how firmly the carpus locks straight
+    rather than flex against a dorsiflexed fetlock (:func:`carpus_lock`, the stance frames),
+    which would bend the arc elbow-wrist-MCP-fingertip both ways (report III-B-3)."""
     mcp = tip - L[..., 4, None] * _dir(alpha, lat_finger)
     wrist = mcp - L[..., 3, None] * _dir(beta, lat_mc)
     reach = REACH * (L[..., 1] + L[..., 2])
@@ -419,23 +422,35 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
         wrist = mcp - L[..., 3, None] * _dir(beta, lat_mc)
     goal = wrist
     ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
-    if lock is not None and np.any(lock):
+    if lock is not None and np.any(lock > 0):
+        e_w, w_m = ik.end - ik.joint, mcp - ik.end
         # turn signs as cross-product signs (sagittal_turn < 0 <=> cross < 0 for turns short of 180 deg)
-        fix = lock & ik.reachable & (_cross_yz(ik.end - ik.joint, mcp - ik.end) < 0.0) & (
-            _cross_yz(mcp - ik.end, tip - mcp) > 0.0)
+        fix = (lock > 0) & ik.reachable & (_cross_yz(e_w, w_m) < 0.0) & (_cross_yz(w_m, tip - mcp) > 0.0)
         if np.any(fix):
+            # The carpus turn kept: none (the radius in line with the metacarpal) at full
+            # strength, the natural one at none. Elbow at the humerus' length from the shoulder
+            # and at D (radius and metacarpal at that turn) from the MCP; the metacarpal at
+            # psi from elbow -> MCP; the scapula follows the wrist.
+            c0 = sagittal_turn(e_w, w_m)
+            cs = c0 * (1.0 - lock)
+            beta0 = beta
+            cc, sc = np.cos(cs), np.sin(cs)
+            Lr, Lm = L[..., 2], L[..., 3]
+            D = np.sqrt(Lr * Lr + Lm * Lm + 2.0 * Lr * Lm * cc)
+            cphi, sphi = (Lr + Lm * cc) / D, Lm * sc / D
+            cpsi, spsi = cc * cphi + sc * sphi, sc * cphi - cc * sphi
+            s = np.sqrt(np.maximum(0.0, 1.0 - lat_mc**2))
+            ex = mcp[..., 0] - (Lr + Lm) * lat_mc
             elbow = ik.joint
             for _ in range(CARPUS_LOCK_ROUNDS):
-                # The radius in line with the metacarpal: elbow at the humerus' length from the
-                # shoulder and at radius + metacarpal from the MCP; the scapula follows the wrist.
-                ex = mcp[..., 0] - (L[..., 2] + L[..., 3]) * lat_mc
                 r2 = np.sqrt(np.maximum(L[..., 1] ** 2 - (ex - shoulder[..., 0]) ** 2, 1e-12))
-                s = np.sqrt(np.maximum(0.0, 1.0 - lat_mc**2))
-                hit = circle_circle(mcp[..., 1:], (L[..., 2] + L[..., 3]) * s, shoulder[..., 1:], r2, elbow[..., 1:])
-                v = mcp[..., 1:] - hit.point  # the metacarpal's direction in (y, z)
-                b2 = np.arctan2(-v[..., 1], v[..., 0])
-                r = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])[..., None]
-                w2 = mcp - L[..., 3, None] * np.concatenate([lat_mc[..., None] * np.ones_like(r), s[..., None] * (v / r)], -1)
+                hit = circle_circle(mcp[..., 1:], D * s, shoulder[..., 1:], r2, elbow[..., 1:])
+                v = mcp[..., 1:] - hit.point  # elbow -> MCP in (y, z)
+                r = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
+                vy, vz = v[..., 0] / r, v[..., 1] / r
+                my, mz = vy * cpsi - vz * spsi, vy * spsi + vz * cpsi  # the metacarpal's direction
+                b2 = np.arctan2(-mz, my)
+                w2 = mcp - Lm[..., None] * np.stack([lat_mc * np.ones_like(my), s * my, s * mz], -1)
                 fix = fix & hit.ok
                 beta = np.where(fix, b2, beta)
                 wrist = np.where(fix[..., None], w2, wrist)
@@ -444,6 +459,26 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
                 shoulder = np.where(fix[..., None], scap + _mv(R2, rest_scap_vec), shoulder)
                 elbow = np.concatenate([ex[..., None], hit.point], -1)
             ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
+            # The elbow the IK's pole puts out of the sagittal plane leaves the turn off by up
+            # to a few degrees: one secant step in the metacarpal angle, from the natural pose
+            # and this one, taken where it comes closer.
+            f1 = sagittal_turn(ik.end - ik.joint, mcp - ik.end) - cs
+            f0 = c0 - cs
+            step = fix & (np.abs(f1 - f0) > 1e-12)
+            b3 = np.where(step, beta - f1 * (beta - beta0) / np.where(step, f1 - f0, 1.0), beta)
+            w3 = mcp - Lm[..., None] * _dir(b3, lat_mc)
+            R3 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, w3 - scap)) - swing_rest))
+            s3 = scap + _mv(R3, rest_scap_vec)
+            ik3 = two_bone_ik(s3, w3, L[..., 1], L[..., 2], _mv(R_thorax, pole))
+            f3 = sagittal_turn(ik3.end - ik3.joint, mcp - ik3.end) - cs
+            take = step & ik3.reachable & (np.abs(f3) < np.abs(f1))
+            beta = np.where(take, b3, beta)
+            wrist = np.where(take[..., None], w3, wrist)
+            R_scap = np.where(take[..., None, None], R3, R_scap)
+            shoulder = np.where(take[..., None], s3, shoulder)
+            ik = TwoBoneIK(*(np.where(take.reshape(take.shape + (1,) * (a.ndim - take.ndim)), a, b)
+                             for a, b in zip((ik3.joint, ik3.end, ik3.reachable, ik3.error),
+                                             (ik.joint, ik.end, ik.reachable, ik.error))))
     mcp = np.where(ik.reachable[..., None], mcp, ik.end + L[..., 3, None] * _dir(beta, lat_mc))
     tip = np.where(ik.reachable[..., None], tip, mcp + L[..., 4, None] * _dir(alpha, lat_finger))
     return dict(shoulder=shoulder, elbow=ik.joint, wrist=ik.end, mcp=mcp, tip=tip, beta=beta, R_scap=R_scap,
@@ -526,6 +561,13 @@ PRE_LAND = 0.08
 def _smooth(s):
     s = np.clip(s, 0.0, 1.0)
     return s * s * (3 - 2 * s)
+
+
+def carpus_lock(w: np.ndarray, d) -> np.ndarray:
+    """Strength in [0, 1] of the forelimb's carpus lock at local phases ``w`` (duty ``d``): 1
+    through the stance, eased in (smoothstep) over its first CARPUS_LOCK_RAMP and out over its
+    last, 0 in swing."""
+    return np.where(w < d, _smooth(np.minimum(w, d - w) / (CARPUS_LOCK_RAMP * d)), 0.0)
 
 
 class WalkGenerator:
@@ -1017,7 +1059,7 @@ class WalkGenerator:
         beta = fk["ip_beta"](w) - pitch
         li = 0 if limb == "hind" else 1
         width = self.soft[:, li, None, None] * stance_window(w, self.p["duty_factor"][:, None, None]) if soft else 0.0
-        lock = (w < self.p["duty_factor"][:, None, None]) if soft else None
+        lock = carpus_lock(w, self.p["duty_factor"][:, None, None]) if soft else None
         return self._chain(limb, body, alpha, beta, tgt, soft=width, lock=lock)
 
     def _reach_deficit(self, active: np.ndarray, n: int = 96):

@@ -382,6 +382,72 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair=True, 
                 ik_error=ik.error, ankle_goal=goal)
 
 
+def _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L, lat_mc, pole, rest_scap_vec,
+                 swing_rest, k_swing, lock):
+    """The forelimb's carpus lock of :func:`_fore_chain`: where the carpus would flex against the
+    dorsiflexed fetlock, the metacarpal turned about the MCP so that the carpus keeps
+    (1 - lock) of its turn (lock 1: the radius in line with the metacarpal). Returns beta,
+    wrist, shoulder, R_scap and the chain's IK, changed where the lock applies."""
+    Rt_T = np.swapaxes(R_thorax, -1, -2)
+    e_w, w_m = ik.end - ik.joint, mcp - ik.end
+    # turn signs as cross-product signs (sagittal_turn < 0 <=> cross < 0 for turns short of 180 deg)
+    fix = (lock > 0) & ik.reachable & (_cross_yz(e_w, w_m) < 0.0) & (_cross_yz(w_m, tip - mcp) > 0.0)
+    if np.any(fix):
+        # The carpus turn kept: none (the radius in line with the metacarpal) at full
+        # strength, the natural one at none. Elbow at the humerus' length from the shoulder
+        # and at D (radius and metacarpal at that turn) from the MCP; the metacarpal at
+        # psi from elbow -> MCP; the scapula follows the wrist.
+        c0 = sagittal_turn(e_w, w_m)
+        cs = c0 * (1.0 - lock)
+        beta0 = beta
+        cc, sc = np.cos(cs), np.sin(cs)
+        Lr, Lm = L[..., 2], L[..., 3]
+        D = np.sqrt(Lr * Lr + Lm * Lm + 2.0 * Lr * Lm * cc)
+        cphi, sphi = (Lr + Lm * cc) / D, Lm * sc / D
+        cpsi, spsi = cc * cphi + sc * sphi, sc * cphi - cc * sphi
+        s = np.sqrt(np.maximum(0.0, 1.0 - lat_mc**2))
+        ex = mcp[..., 0] - (Lr + Lm) * lat_mc
+        elbow = ik.joint
+        for _ in range(CARPUS_LOCK_ROUNDS):
+            r2 = np.sqrt(np.maximum(L[..., 1] ** 2 - (ex - shoulder[..., 0]) ** 2, 1e-12))
+            hit = circle_circle(mcp[..., 1:], D * s, shoulder[..., 1:], r2, elbow[..., 1:])
+            v = mcp[..., 1:] - hit.point  # elbow -> MCP in (y, z)
+            r = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
+            vy, vz = v[..., 0] / r, v[..., 1] / r
+            my, mz = vy * cpsi - vz * spsi, vy * spsi + vz * cpsi  # the metacarpal's direction
+            b2 = np.arctan2(-mz, my)
+            w2 = mcp - Lm[..., None] * np.stack([lat_mc * np.ones_like(my), s * my, s * mz], -1)
+            fix = fix & hit.ok
+            beta = np.where(fix, b2, beta)
+            wrist = np.where(fix[..., None], w2, wrist)
+            R2 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, wrist - scap)) - swing_rest))
+            R_scap = np.where(fix[..., None, None], R2, R_scap)
+            shoulder = np.where(fix[..., None], scap + _mv(R2, rest_scap_vec), shoulder)
+            elbow = np.concatenate([ex[..., None], hit.point], -1)
+        ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
+        # The elbow the IK's pole puts out of the sagittal plane leaves the turn off by up
+        # to a few degrees: one secant step in the metacarpal angle, from the natural pose
+        # and this one, taken where it comes closer.
+        f1 = sagittal_turn(ik.end - ik.joint, mcp - ik.end) - cs
+        f0 = c0 - cs
+        step = fix & (np.abs(f1 - f0) > 1e-12)
+        b3 = np.where(step, beta - f1 * (beta - beta0) / np.where(step, f1 - f0, 1.0), beta)
+        w3 = mcp - Lm[..., None] * _dir(b3, lat_mc)
+        R3 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, w3 - scap)) - swing_rest))
+        s3 = scap + _mv(R3, rest_scap_vec)
+        ik3 = two_bone_ik(s3, w3, L[..., 1], L[..., 2], _mv(R_thorax, pole))
+        f3 = sagittal_turn(ik3.end - ik3.joint, mcp - ik3.end) - cs
+        take = step & ik3.reachable & (np.abs(f3) < np.abs(f1))
+        beta = np.where(take, b3, beta)
+        wrist = np.where(take[..., None], w3, wrist)
+        R_scap = np.where(take[..., None, None], R3, R_scap)
+        shoulder = np.where(take[..., None], s3, shoulder)
+        ik = TwoBoneIK(*(np.where(take.reshape(take.shape + (1,) * (a.ndim - take.ndim)), a, b)
+                         for a, b in zip((ik3.joint, ik3.end, ik3.reachable, ik3.error),
+                                         (ik.joint, ik.end, ik.reachable, ik.error))))
+    return beta, wrist, shoulder, R_scap, ik
+
+
 def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, rest_scap_vec, swing_rest, k_swing,
                 repair=True, iterations=3, soft=0.0, lock=None):
     """Forelimb from its fingertip target up: MCP, wrist, scapula swing, shoulder, elbow;
@@ -423,62 +489,8 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
     goal = wrist
     ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
     if lock is not None and np.any(lock > 0):
-        e_w, w_m = ik.end - ik.joint, mcp - ik.end
-        # turn signs as cross-product signs (sagittal_turn < 0 <=> cross < 0 for turns short of 180 deg)
-        fix = (lock > 0) & ik.reachable & (_cross_yz(e_w, w_m) < 0.0) & (_cross_yz(w_m, tip - mcp) > 0.0)
-        if np.any(fix):
-            # The carpus turn kept: none (the radius in line with the metacarpal) at full
-            # strength, the natural one at none. Elbow at the humerus' length from the shoulder
-            # and at D (radius and metacarpal at that turn) from the MCP; the metacarpal at
-            # psi from elbow -> MCP; the scapula follows the wrist.
-            c0 = sagittal_turn(e_w, w_m)
-            cs = c0 * (1.0 - lock)
-            beta0 = beta
-            cc, sc = np.cos(cs), np.sin(cs)
-            Lr, Lm = L[..., 2], L[..., 3]
-            D = np.sqrt(Lr * Lr + Lm * Lm + 2.0 * Lr * Lm * cc)
-            cphi, sphi = (Lr + Lm * cc) / D, Lm * sc / D
-            cpsi, spsi = cc * cphi + sc * sphi, sc * cphi - cc * sphi
-            s = np.sqrt(np.maximum(0.0, 1.0 - lat_mc**2))
-            ex = mcp[..., 0] - (Lr + Lm) * lat_mc
-            elbow = ik.joint
-            for _ in range(CARPUS_LOCK_ROUNDS):
-                r2 = np.sqrt(np.maximum(L[..., 1] ** 2 - (ex - shoulder[..., 0]) ** 2, 1e-12))
-                hit = circle_circle(mcp[..., 1:], D * s, shoulder[..., 1:], r2, elbow[..., 1:])
-                v = mcp[..., 1:] - hit.point  # elbow -> MCP in (y, z)
-                r = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
-                vy, vz = v[..., 0] / r, v[..., 1] / r
-                my, mz = vy * cpsi - vz * spsi, vy * spsi + vz * cpsi  # the metacarpal's direction
-                b2 = np.arctan2(-mz, my)
-                w2 = mcp - Lm[..., None] * np.stack([lat_mc * np.ones_like(my), s * my, s * mz], -1)
-                fix = fix & hit.ok
-                beta = np.where(fix, b2, beta)
-                wrist = np.where(fix[..., None], w2, wrist)
-                R2 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, wrist - scap)) - swing_rest))
-                R_scap = np.where(fix[..., None, None], R2, R_scap)
-                shoulder = np.where(fix[..., None], scap + _mv(R2, rest_scap_vec), shoulder)
-                elbow = np.concatenate([ex[..., None], hit.point], -1)
-            ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
-            # The elbow the IK's pole puts out of the sagittal plane leaves the turn off by up
-            # to a few degrees: one secant step in the metacarpal angle, from the natural pose
-            # and this one, taken where it comes closer.
-            f1 = sagittal_turn(ik.end - ik.joint, mcp - ik.end) - cs
-            f0 = c0 - cs
-            step = fix & (np.abs(f1 - f0) > 1e-12)
-            b3 = np.where(step, beta - f1 * (beta - beta0) / np.where(step, f1 - f0, 1.0), beta)
-            w3 = mcp - Lm[..., None] * _dir(b3, lat_mc)
-            R3 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, w3 - scap)) - swing_rest))
-            s3 = scap + _mv(R3, rest_scap_vec)
-            ik3 = two_bone_ik(s3, w3, L[..., 1], L[..., 2], _mv(R_thorax, pole))
-            f3 = sagittal_turn(ik3.end - ik3.joint, mcp - ik3.end) - cs
-            take = step & ik3.reachable & (np.abs(f3) < np.abs(f1))
-            beta = np.where(take, b3, beta)
-            wrist = np.where(take[..., None], w3, wrist)
-            R_scap = np.where(take[..., None, None], R3, R_scap)
-            shoulder = np.where(take[..., None], s3, shoulder)
-            ik = TwoBoneIK(*(np.where(take.reshape(take.shape + (1,) * (a.ndim - take.ndim)), a, b)
-                             for a, b in zip((ik3.joint, ik3.end, ik3.reachable, ik3.error),
-                                             (ik.joint, ik.end, ik.reachable, ik.error))))
+        beta, wrist, shoulder, R_scap, ik = _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L,
+                                                         lat_mc, pole, rest_scap_vec, swing_rest, k_swing, lock)
     mcp = np.where(ik.reachable[..., None], mcp, ik.end + L[..., 3, None] * _dir(beta, lat_mc))
     tip = np.where(ik.reachable[..., None], tip, mcp + L[..., 4, None] * _dir(alpha, lat_finger))
     return dict(shoulder=shoulder, elbow=ik.joint, wrist=ik.end, mcp=mcp, tip=tip, beta=beta, R_scap=R_scap,

@@ -572,11 +572,18 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
 
 
 @_jit
-def _carpus_lock(scap, R_th, mcp, beta, wrist, elbow, shoulder, R_scap, L, lat_mc, scap_vec, swing_rest, k_swing,
-                 turn):
-    """The carpus locks (generator._fore_chain): elbow, radius and metacarpal at carpus turn
-    ``turn`` (0: straight), the scapula following the wrist. Returns whether it moved, whether
-    every round did, and beta, wrist, shoulder, R_scap."""
+def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole_w, scap_vec,
+                 swing_rest, k_swing, lock):
+    """generator._carpus_lock for one chain whose IK gave elbow, end: where the carpus flexes
+    against the dorsiflexed fetlock, elbow, radius and metacarpal at (1 - lock) of its turn
+    (0: straight), the scapula following the wrist, then one secant step in the metacarpal
+    angle. Returns beta, wrist, shoulder, R_scap, elbow, end, reachable."""
+    reach_ok = True
+    if not (_cross_yz(_sub(end, elbow), _sub(mcp, end)) < 0.0 and _cross_yz(_sub(mcp, end), _sub(tip, mcp)) > 0.0):
+        return beta, wrist, shoulder, R_scap, elbow, end, reach_ok
+    c0 = _turn(_sub(end, elbow), _sub(mcp, end))
+    turn = c0 * (1.0 - lock)
+    beta0 = beta
     el = elbow
     moved = False
     complete = True
@@ -604,7 +611,21 @@ def _carpus_lock(scap, R_th, mcp, beta, wrist, elbow, shoulder, R_scap, L, lat_m
         shoulder = _add(scap, _mv(R_scap, scap_vec))
         el = (ex, hy, hz)
         moved = True
-    return moved, complete, beta, wrist, shoulder, R_scap
+    if moved:
+        elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], pole_w)
+    if complete:
+        f1 = _turn(_sub(end, elbow), _sub(mcp, end)) - turn
+        f0 = c0 - turn
+        if abs(f1 - f0) > 1e-12:
+            b3 = beta - f1 * (beta - beta0) / (f1 - f0)
+            w3 = _sub(mcp, _mul(_dir(b3, lat_mc), L[3]))
+            R3 = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(w3, scap))) - swing_rest)))
+            s3 = _add(scap, _mv(R3, scap_vec))
+            el3, end3, ok3 = _two_bone(s3, w3, L[1], L[2], pole_w)
+            f3 = _turn(_sub(end3, el3), _sub(mcp, end3)) - turn
+            if ok3 and abs(f3) < abs(f1):
+                return b3, w3, s3, R3, el3, end3, ok3
+    return beta, wrist, shoulder, R_scap, elbow, end, reach_ok
 
 
 @_jit
@@ -636,30 +657,10 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
         beta, wrist, ok = nb, nw, hit
     goal = wrist
     elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
-    if lock > 0.0 and reach_ok and _cross_yz(_sub(end, elbow), _sub(mcp, end)) < 0.0 and _cross_yz(
-            _sub(mcp, end), _sub(tip, mcp)) > 0.0:
-        c0 = _turn(_sub(end, elbow), _sub(mcp, end))
-        turn = c0 * (1.0 - lock)
-        beta0 = beta
-        moved, complete, beta, wrist, shoulder, R_scap = _carpus_lock(scap, R_th, mcp, beta, wrist, elbow, shoulder,
-                                                                      R_scap, L, lat_mc, scap_vec, swing_rest,
-                                                                      k_swing, turn)
-        if moved:
-            elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
-        if complete:
-            # one secant step in the metacarpal angle (generator._fore_chain)
-            f1 = _turn(_sub(end, elbow), _sub(mcp, end)) - turn
-            f0 = c0 - turn
-            if abs(f1 - f0) > 1e-12:
-                b3 = beta - f1 * (beta - beta0) / (f1 - f0)
-                w3 = _sub(mcp, _mul(_dir(b3, lat_mc), L[3]))
-                R3 = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(w3, scap))) - swing_rest)))
-                s3 = _add(scap, _mv(R3, scap_vec))
-                el3, end3, ok3 = _two_bone(s3, w3, L[1], L[2], _mv(R_th, pole))
-                f3 = _turn(_sub(end3, el3), _sub(mcp, end3)) - turn
-                if ok3 and abs(f3) < abs(f1):
-                    beta, wrist, R_scap, shoulder = b3, w3, R3, s3
-                    elbow, end, reach_ok = el3, end3, ok3
+    if lock > 0.0 and reach_ok:
+        beta, wrist, shoulder, R_scap, elbow, end, reach_ok = _carpus_lock(
+            scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, _mv(R_th, pole), scap_vec,
+            swing_rest, k_swing, lock)
     if not reach_ok:
         mcp = _add(end, _mul(_dir(beta, lat_mc), L[3]))
         tip = _add(mcp, _mul(_dir(alpha, lat_finger), L[4]))

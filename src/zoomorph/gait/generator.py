@@ -904,8 +904,8 @@ class WalkGenerator:
                 # convex through the swing (report III-B-3): straight on its metacarpal a tenth
                 # into the swing (the fetlock gives up the stance's dorsiflexion as the carpus
                 # starts to fold), folded back past straight by -DIGIT_FOLD x alpha_lifted at the
-                # lifted key,
-                # straight again as the carpus opens, and at the reach key set for the contact.
+                # lifted key, straight again as the carpus opens, and at the reach key set for
+                # the contact.
                 # A plantigrade hand (bear, rat: the carpus bent up at rest, the palm flat) keeps
                 # its digits' rest angle on the metacarpals, turned by alpha_lifted at the lifted
                 # key (the extra keys lie on that curve).

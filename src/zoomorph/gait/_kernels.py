@@ -90,6 +90,12 @@ QSRC = np.array([s if s >= 0 else j for j, s in enumerate(SAME_WORLD)], np.int64
 FB = 64
 
 _jit = njit(cache=True, fastmath=False, error_model="numpy")
+#: The helpers that do the work of a frame (body, feet, chains) are inlined into their callers
+#: in numba's own IR (``inline="always"``), not left to LLVM: called as functions, their tuple
+#: arguments and results (up to ~40 floats) pass through memory, and LLVM keeps them as calls.
+#: Inlined, the pose kernel takes about 0.7x and the probe about half the time, the same
+#: numbers to the bit.
+_jin = njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 
 
 @intrinsic
@@ -257,7 +263,7 @@ def _smooth(s):
     return s * s * (3 - 2 * s)
 
 
-@_jit
+@_jin
 def _knot(x, r, K, u):
     """Interval k and local s of phase u for the periodic knots x[r, :K] (as PeriodicPchip)."""
     u = np.mod(u, 1.0)
@@ -294,7 +300,7 @@ def _fc_slope(h0, h1, d0, d1):
     return 0.0
 
 
-@_jit
+@_jin
 def _path3(s, y0, y1, y2, k1, m0, m2):
     """_hermite_path through keys at s = 0, k1, 1."""
     h0, h1 = k1, 1.0 - k1
@@ -308,7 +314,7 @@ def _path3(s, y0, y1, y2, k1, m0, m2):
     return 0.0
 
 
-@_jit
+@_jin
 def _path4(s, y0, y1, y2, y3, k1, k2, m0, m3):
     """_hermite_path through keys at s = 0, k1, k2, 1."""
     h0, h1, h2 = k1, k2 - k1, 1.0 - k2
@@ -328,7 +334,7 @@ def _path4(s, y0, y1, y2, y3, k1, k2, m0, m3):
 
 
 # =========================================================================== body
-@_jit
+@_jin
 def _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc):
     """Body state at phase u: sacrum, spine, neck (points), R_trunk, R_pelvis, R_neck, R_head,
     scapula offsets (l, r)."""
@@ -356,7 +362,7 @@ def _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc):
 
 
 # =========================================================================== foot targets
-@_jit
+@_jin
 def _target(b, limb, side, w, sc, offs):
     """Tip target (world, before travel), foot pitch and planted pivot at local phase w."""
     d = sc[b, DUTY]
@@ -398,7 +404,7 @@ def _target(b, limb, side, w, sc, offs):
     return tgt, pitch, pivot
 
 
-@_jit
+@_jin
 def _foot(b, limb, side, u, sc, offs, fx, fc, fk):
     """One foot at body phase u: local phase w, tip target, planted pivot, and the alpha / beta
     of its keys minus the plantigrade heel pitch (generator._limb_targets + _limb_chain)."""
@@ -409,7 +415,7 @@ def _foot(b, limb, side, u, sc, offs, fx, fc, fk):
     return w, tgt, pv, alpha, beta
 
 
-@_jit
+@_jin
 def _foot_angle(b, limb, which, side, w, fx, fc, fk):
     r = 8 * b + 4 * limb + 2 * which + side
     k, s = _knot(fx, r, fk[limb, which], w)
@@ -436,7 +442,7 @@ def _two_bone_end(root, target, l1, l2):
     return (root[0] + dc * u[0], root[1] + dc * u[1], root[2] + dc * u[2])
 
 
-@_jit
+@_jin
 def _two_bone(root, target, l1, l2, pole):
     """generator.two_bone_ik for one chain: joint, end, reachable."""
     d, u = _toward(root, target)
@@ -491,7 +497,7 @@ def _soft_reach(d, reach, width):
     return d
 
 
-@_jit
+@_jin
 def _reach_target(d, reach, width, joint, end, top):
     """generator.reach_target for one chain."""
     my, mz = end[1] - joint[1], end[2] - joint[2]
@@ -502,7 +508,7 @@ def _reach_target(d, reach, width, joint, end, top):
     return min(d - (d - _soft_reach(d, reach, width)) * c, reach)
 
 
-@_jit
+@_jin
 def _circle_circle(c1y, c1z, r1, c2y, c2z, r2, py, pz):
     dy, dz = c2y - c1y, c2z - c1z
     d = math.sqrt(dy * dy + dz * dz)
@@ -524,7 +530,7 @@ def _circle_circle(c1y, c1z, r1, c2y, c2z, r2, py, pz):
     return c1y + r1 * ey * f, c1z + r1 * ez * f, False
 
 
-@_jit
+@_jin
 def _reach_repair(joint, length, lat, top, end, reach):
     """Turn the bone joint -> end (metatarsus about the MTP, metacarpal about the MCP) until
     ``end`` is at distance ``reach`` from ``top`` (hip, shoulder): circle (joint, length) meets
@@ -538,7 +544,7 @@ def _reach_repair(joint, length, lat, top, end, reach):
     return beta, _sub(joint, _mul(_dir(beta, lat), length)), ok
 
 
-@_jit
+@_jin
 def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle_rest, width):
     """generator._hind_chain: knee, ankle, mtp, toe, beta, reachable, ankle_goal."""
     mtp = _sub(toe, _mul(_dir(alpha, lat_toe), L[3]))
@@ -571,7 +577,7 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
     return knee, end, mtp, toe, beta, ok and reach_ok, goal
 
 
-@_jit
+@_jin
 def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole_w, scap_vec,
                  swing_rest, k_swing, lock):
     """generator._carpus_lock for one chain whose IK gave elbow, end: where the carpus flexes
@@ -628,7 +634,7 @@ def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap
     return beta, wrist, shoulder, R_scap, elbow, end, reach_ok
 
 
-@_jit
+@_jin
 def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_vec, swing_rest, k_swing, repair,
                 width, lock):
     """generator._fore_chain: shoulder, elbow, wrist, mcp, tip, beta, R_scap, reachable, wrist_goal."""
@@ -667,7 +673,7 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
     return shoulder, elbow, end, mcp, tip, beta, R_scap, ok and reach_ok, goal
 
 
-@_jit
+@_jin
 def _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, repair, width):
     hip = _add(sac, _mv(R_pe, _v3(offs, b, 0, side)))
     pl = _mv(R_pe, _v3(pole, b, 0, side))
@@ -676,7 +682,7 @@ def _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, repai
     return hip, knee, ankle, mtp, toe, beta, ok, goal
 
 
-@_jit
+@_jin
 def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair, width, lock):
     o = _v3(offs, b, 1, side)
     scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
@@ -988,7 +994,7 @@ def _mirrored(b, n, sc, fx, fc, fk):
     return True
 
 
-@_jit
+@_jin
 def _probe_at(b, u, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
     """At phase u: the girdle drop each foot needs (FEET order), the skull's low point, and for
     each foot 1.0 where it is out of reach even after the per-frame repair (else 0.0)."""
@@ -1003,7 +1009,7 @@ def _probe_at(b, u, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, f
     return n0, n1, n2, n3, lo, x0, x1, x2, x3
 
 
-@_jit
+@_jin
 def _probe_foot(b, limb, side, u, sac, R_pe, spine, R_tr, so, sc, L, lat, pole, offs, fx, fc, fk):
     """One foot of the probe: the girdle drop it needs, 1.0 where out of reach (else 0.0)."""
     _, tgt, _, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
@@ -1084,7 +1090,7 @@ def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, po
         out[b, 1, 0], out[b, 1, 1] = out[b, 0, 0], out[b, 0, 1]
 
 
-@_jit
+@_jin
 def _contact_base(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, L, lat, offs):
     """What every beta candidate of a contact key shares: the girdle point (hip / scapula_end)
     and the joint the candidate bone turns about (MTP / MCP), placed from the tip by alpha."""
@@ -1096,7 +1102,7 @@ def _contact_base(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, L, lat, of
     return top, _sub(tgt, _mul(_dir(al, lat[b, 1, side, 0]), L[b, 1, 4]))
 
 
-@_jit
+@_jin
 def _contact_cost(b, limb, side, top, base, R_tr, tgt, be, sc, L, lat, offs):
     """Distance of a candidate's key triangle from the rest triangle, +inf where the reach or
     the angle range already rule it out (the remaining checks need the knee / elbow); top and
@@ -1121,7 +1127,7 @@ def _contact_cost(b, limb, side, top, base, R_tr, tgt, be, sc, L, lat, offs):
     return (_norm(_sub(wr, top)) - sc[b, TRI_F0]) ** 2 + (_norm(_sub(tgt, wr)) - sc[b, TRI_F1]) ** 2
 
 
-@_jit
+@_jin
 def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
     """A beta candidate at a key: reachable, not hyperextended, forelimb arc convex and carpus
     not past its lock (generator._search_beta's ``ok``)."""

@@ -244,3 +244,55 @@ def test_a_symmetric_walk_has_the_same_keys_on_both_sides(kernel):
         beta = gen.foot[limb]["beta"]  # (B, S, K)
         np.testing.assert_array_equal(beta[:3, 0], beta[:3, 1])
 
+
+
+def test_keys_rebuilt_for_the_lowered_animals_alone_are_a_full_rebuilds(monkeypatch):
+    """The lowering rounds rebuild the keys of the animals they changed alone
+    (WalkGenerator._keys_of): every key, interpolant, packed kernel row, lowering and pose is
+    the same, to the bit, as rebuilding every animal's keys each round."""
+    space = zm.morphology_space()
+    sks = [space.sample(300 + i, temperature=1.3) for i in range(40)]
+    ps = [walk_params(s)[0] for s in sks]
+    subsets = []
+    keys_of = WalkGenerator._keys_of
+    monkeypatch.setattr(WalkGenerator, "_keys_of", lambda self, sel: (subsets.append(len(sel)), keys_of(self, sel)))
+    part = WalkGenerator(sks, ps, kernel="numba")
+    assert subsets and 0 < min(subsets) < len(sks)  # some rounds changed only some animals
+    monkeypatch.setattr(WalkGenerator, "_keys_of", lambda self, sel: WalkGenerator._keys(self))
+    full = WalkGenerator(sks, ps, kernel="numba")
+    for k in full.pk:
+        np.testing.assert_array_equal(part.pk[k], full.pk[k], err_msg=k)
+    np.testing.assert_array_equal(part.lowered, full.lowered)
+    np.testing.assert_array_equal(part.head_raised, full.head_raised)
+    for a, b in zip(part.kp + part.kn + part.ks, full.kp + full.kn + full.ks):
+        np.testing.assert_array_equal(a, b)
+    for name in ("ip_body", "ip_neck", "ip_scap"):
+        np.testing.assert_array_equal(getattr(part, name).coef, getattr(full, name).coef, err_msg=name)
+    for limb in ("hind", "fore"):
+        for k, v in full.foot[limb].items():
+            mine = part.foot[limb][k]
+            if isinstance(v, PeriodicPchip):
+                np.testing.assert_array_equal(mine.coef, v.coef, err_msg=f"{limb} {k}")
+                np.testing.assert_array_equal(mine.h, v.h, err_msg=f"{limb} {k}")
+            else:
+                np.testing.assert_array_equal(mine, v, err_msg=f"{limb} {k}")
+    t = (1.0 / full.p["cadence"])[:, None] * (np.arange(24)[None, :] / 24)
+    rp, rf = part.evaluate(t), full.evaluate(t)
+    for f in FIELDS + EXACT:
+        np.testing.assert_array_equal(getattr(rp, f), getattr(rf, f), err_msg=f)
+
+
+def test_pchip_assign_sets_rows_and_refuses_other_shapes():
+    rng = np.random.default_rng(5)
+    x = np.sort(rng.uniform(0, 1, (6, 4)), -1)
+    y = rng.normal(size=(6, 4))
+    a = PeriodicPchip(x.copy(), y.copy(), kernels=kernels)
+    b = PeriodicPchip(x[[1, 4]] * 0.9, y[[1, 4]] + 1.0, kernels=kernels)
+    a.assign(np.array([1, 4]), b)
+    np.testing.assert_array_equal(a.coef[[1, 4]], b.coef)
+    u = rng.uniform(0, 1, (2, 9))
+    np.testing.assert_array_equal(PeriodicPchip(a.x[[1, 4]], a.y[[1, 4]], kernels=kernels)(u), b(u))
+    np.testing.assert_array_equal(a.h[[1, 4]], b.h)
+    np.testing.assert_array_equal(a.x[[0, 2, 3, 5]], x[[0, 2, 3, 5]])
+    with pytest.raises(ValueError, match="assign"):
+        a.assign(np.array([0]), PeriodicPchip(x[:1, :3], y[:1, :3], kernels=kernels))

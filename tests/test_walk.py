@@ -7,7 +7,7 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import zoomorph as zm
@@ -352,6 +352,10 @@ def _space():
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000), temp=st.floats(0.3, 1.3), speed_factor=st.floats(0.7, 1.3),
        duty=st.floats(0.55, 0.75), lift=st.floats(-60, -10), r1=st.floats(0.1, 0.6), roll=st.floats(0, 12))
+# Found by this test: a plantigrade hand that lands on its heel, whose carpus the stance lock
+# straightens; the lock's turn of the metacarpal about the MCP dragged the planted heel 23 mm
+# (the lock now waits for foot-flat).
+@example(seed=699, temp=0.5, speed_factor=1.0, duty=0.75, lift=-10.0, r1=0.5, roll=0.0)
 def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
     sk = _space().sample(seed, temperature=temp)
     base = walk_params(sk)[0]
@@ -416,12 +420,14 @@ def test_quality_detects_broken_motion(motions):
 def _fore_arc_stance(m):
     """Per forelimb side: the arc elbow-wrist-MCP-fingertip's turns (N, 4) at the stance frames
     where the carpus lock holds fully (past its easing in and out)."""
-    from zoomorph.gait.generator import carpus_lock, sagittal_turn
+    from zoomorph.gait.generator import FLAT_AT, carpus_lock, sagittal_turn
 
     u = np.mod(m.times * m.params.cadence, 1.0)
+    d = m.params.duty_factor
+    flat = FLAT_AT * d if m.generator.heel_pitch[0] > 0 else 0.0  # a heel strike: from foot-flat on
     out = []
     for s, ph in (("l", m.params.phase_fore_l), ("r", m.params.phase_fore_r)):
-        lock = carpus_lock(np.mod(u - ph, 1.0), m.params.duty_factor)
+        lock = carpus_lock(np.mod(u - ph, 1.0), d, flat)
         st = lock == 1.0
         E, W, M, Fp = (m.positions[st, JOINT[f"{n}_{s}"]] for n in ("elbow", "wrist", "mcp", "fingertip"))
         out.append(np.stack([sagittal_turn(W - E, M - W), sagittal_turn(M - W, Fp - M), sagittal_turn(Fp - M, E - Fp),
@@ -444,6 +450,23 @@ def _carpus_steps_in_stance(m):
         st = w[o] < m.params.duty_factor
         out.append(float(np.abs(np.diff(c))[st[1:] & st[:-1]].max()))
     return out
+
+
+def test_the_carpus_lock_waits_for_a_heel_strike_to_end():
+    """A hand that lands on its heel turns about it, a point of the metacarpal's frame, until
+    foot-flat: the lock (a turn of the metacarpal about the MCP) starts there, eased in as at a
+    contact, and eases out by the end of the stance as for any hand."""
+    from zoomorph.gait.generator import CARPUS_LOCK_RAMP, FLAT_AT, carpus_lock
+
+    d = 0.7
+    w = np.linspace(0.0, 1.0, 2001)
+    plain, heel = carpus_lock(w, d), carpus_lock(w, d, FLAT_AT * d)
+    assert np.all(heel[w <= FLAT_AT * d] == 0.0) and plain[w <= FLAT_AT * d].max() == 1.0
+    x = np.linspace(0.0, CARPUS_LOCK_RAMP * d, 50)  # eased in from foot-flat as from contact
+    np.testing.assert_allclose(carpus_lock(FLAT_AT * d + x, d, FLAT_AT * d), carpus_lock(x, d), atol=1e-12)
+    assert np.all(heel[(w > (FLAT_AT + CARPUS_LOCK_RAMP) * d) & (w < (1 - CARPUS_LOCK_RAMP) * d)] == 1.0)
+    np.testing.assert_array_equal(heel[w >= 0.75 * d], plain[w >= 0.75 * d])  # the same easing out
+    assert np.all(heel[w >= d] == 0.0)
 
 
 @pytest.mark.parametrize("name", ANIMALS)

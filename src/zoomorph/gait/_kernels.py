@@ -94,7 +94,9 @@ _jit = njit(cache=True, fastmath=False, error_model="numpy")
 #: in numba's own IR (``inline="always"``), not left to LLVM: called as functions, their tuple
 #: arguments and results (up to ~40 floats) pass through memory, and LLVM keeps them as calls.
 #: Inlined, the pose kernel takes about 0.7x and the probe about half the time, the same
-#: numbers to the bit.
+#: numbers to the bit. The probe's and the beta search's per-foot functions (_probe_foot,
+#: _feasible, ...) stay calls: inlined at each of their call sites they doubled the compile
+#: time (about 6 instead of 3 minutes) for no gain.
 _jin = njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 
 
@@ -473,10 +475,10 @@ def _two_bone(root, target, l1, l2, pole):
 
 
 @_jit
-def _carpus_strength(w, d):
+def _carpus_strength(w, d, flat):
     """generator.carpus_lock."""
-    if w < d:
-        return _smooth(min(w, d - w) / (CARPUS_LOCK_RAMP * d))
+    if w < d and w >= flat:
+        return _smooth(min(w - flat, d - w) / (CARPUS_LOCK_RAMP * d))
     return 0.0
 
 
@@ -869,6 +871,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
     F = t.shape[1]
     I3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     d = sc[b, DUTY]
+    flat = FLAT_AT * d if sc[b, HEEL_PITCH] > 0 else 0.0  # the carpus lock starts at foot-flat
     for f0 in range(0, F, FB):
         n = min(FB, F - f0)
         for i in range(n):
@@ -916,7 +919,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                         so = so_l if side == 0 else so_r
                         scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
                                                                               beta, sc, L, lat, pole, offs, True,
-                                                                              width, _carpus_strength(w, d))
+                                                                              width, _carpus_strength(w, d, flat))
                         pts = (scap, sh, el, wr, mc, tp)
                         for k in range(6):
                             _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)
@@ -994,7 +997,7 @@ def _mirrored(b, n, sc, fx, fc, fk):
     return True
 
 
-@_jin
+@_jit
 def _probe_at(b, u, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
     """At phase u: the girdle drop each foot needs (FEET order), the skull's low point, and for
     each foot 1.0 where it is out of reach even after the per-frame repair (else 0.0)."""
@@ -1009,7 +1012,7 @@ def _probe_at(b, u, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, f
     return n0, n1, n2, n3, lo, x0, x1, x2, x3
 
 
-@_jin
+@_jit
 def _probe_foot(b, limb, side, u, sac, R_pe, spine, R_tr, so, sc, L, lat, pole, offs, fx, fc, fk):
     """One foot of the probe: the girdle drop it needs, 1.0 where out of reach (else 0.0)."""
     _, tgt, _, alpha, beta = _foot(b, limb, side, u, sc, offs, fx, fc, fk)
@@ -1090,7 +1093,7 @@ def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, po
         out[b, 1, 0], out[b, 1, 1] = out[b, 0, 0], out[b, 0, 1]
 
 
-@_jin
+@_jit
 def _contact_base(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, L, lat, offs):
     """What every beta candidate of a contact key shares: the girdle point (hip / scapula_end)
     and the joint the candidate bone turns about (MTP / MCP), placed from the tip by alpha."""
@@ -1102,7 +1105,7 @@ def _contact_base(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, L, lat, of
     return top, _sub(tgt, _mul(_dir(al, lat[b, 1, side, 0]), L[b, 1, 4]))
 
 
-@_jin
+@_jit
 def _contact_cost(b, limb, side, top, base, R_tr, tgt, be, sc, L, lat, offs):
     """Distance of a candidate's key triangle from the rest triangle, +inf where the reach or
     the angle range already rule it out (the remaining checks need the knee / elbow); top and
@@ -1127,7 +1130,7 @@ def _contact_cost(b, limb, side, top, base, R_tr, tgt, be, sc, L, lat, offs):
     return (_norm(_sub(wr, top)) - sc[b, TRI_F0]) ** 2 + (_norm(_sub(tgt, wr)) - sc[b, TRI_F1]) ** 2
 
 
-@_jin
+@_jit
 def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
     """A beta candidate at a key: reachable, not hyperextended, forelimb arc convex and carpus
     not past its lock (generator._search_beta's ``ok``)."""

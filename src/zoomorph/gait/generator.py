@@ -575,11 +575,16 @@ def _smooth(s):
     return s * s * (3 - 2 * s)
 
 
-def carpus_lock(w: np.ndarray, d) -> np.ndarray:
+def carpus_lock(w: np.ndarray, d, flat=0.0) -> np.ndarray:
     """Strength in [0, 1] of the forelimb's carpus lock at local phases ``w`` (duty ``d``): 1
     through the stance, eased in (smoothstep) over its first CARPUS_LOCK_RAMP and out over its
-    last, 0 in swing."""
-    return np.where(w < d, _smooth(np.minimum(w, d - w) / (CARPUS_LOCK_RAMP * d)), 0.0)
+    last, 0 in swing.
+
+    flat: the local phase from which it may start, FLAT_AT x d for a plantigrade hand that
+    lands on its heel: until the hand is flat it turns about the heel, a point of the
+    metacarpal's frame, and the lock's turn of the metacarpal about the MCP would drag that
+    planted heel along the ground."""
+    return np.where((w < d) & (w >= flat), _smooth(np.minimum(w - flat, d - w) / (CARPUS_LOCK_RAMP * d)), 0.0)
 
 
 class WalkGenerator:
@@ -763,7 +768,12 @@ class WalkGenerator:
 
     def _keys(self, sel: np.ndarray | None = None) -> None:
         """(Re)build every key and interpolant; ``sel``: the animals whose parameters changed
-        (the compiled beta search runs only for them; None: all)."""
+        (None: all). With the compiled kernels only those animals' keys are rebuilt
+        (:meth:`_keys_of`); the numpy generator rebuilds all (the same numbers: every key
+        depends on its own animal alone)."""
+        if sel is not None and self._k is not None and len(sel) < self.B:
+            self._keys_of(np.asarray(sel, np.int64))
+            return
         p = self.p
         d = p["duty_factor"]
         # Pelvis (hind contacts) with its roll and the head (pelvis timing); neck (fore contacts).
@@ -790,6 +800,41 @@ class WalkGenerator:
         self._foot_keys()
         if self._k is not None:
             self._pack_feet()
+
+    def _keys_of(self, sel: np.ndarray) -> None:
+        """:meth:`_keys` for the animals ``sel`` alone: their keys are built by a generator of
+        just those animals (sharing this one's arrays, sliced) and written into this one's key
+        arrays, interpolants and packed kernel rows. A lowering round that changes a few
+        animals of a large batch then costs in proportion to those few, not to the batch."""
+        g = object.__new__(WalkGenerator)
+        g._k, g.B = self._k, len(sel)
+        g.rig = Rig(**{f.name: getattr(self.rig, f.name)[sel] for f in fields(Rig)})
+        g.p = {k: v[sel] for k, v in self.p.items()}
+        g.phase = {k: v[sel] for k, v in self.phase.items()}
+        g.plantigrade = self.plantigrade[sel]
+        g.pk = {k: self.pk[k][sel] for k in ("rest", "frames", "L", "lat", "pole", "offs", "sc")}
+        g._beta = {limb: v[sel] for limb, v in self._beta.items()}
+        g._keys()
+        # Write them back: key arrays (B, ...), interpolants, beta keys, packed kernel rows.
+        for name in ("kp", "kn", "ks"):
+            for mine, theirs in zip(getattr(self, name), getattr(g, name)):
+                mine[sel] = theirs
+        for name in ("ip_body", "ip_neck", "ip_scap"):
+            getattr(self, name).assign(sel, getattr(g, name))
+        for limb, fk in self.foot.items():
+            for k, v in g.foot[limb].items():
+                if isinstance(v, PeriodicPchip):
+                    fk[k].assign(sel, v)
+                else:
+                    fk[k][sel] = v
+        for limb, v in g._beta.items():
+            self._beta[limb][sel] = v
+        B = self.B
+        for name, rows in (("bx", 1), ("bc", 4), ("nx", 1), ("nc", 1), ("sx", 2), ("scc", 2), ("fx", 8), ("fc", 8)):
+            mine, theirs = self.pk[name].view(), g.pk[name]
+            mine.shape = (B, rows) + mine.shape[1:]  # a view of the packed rows (raises where it cannot be one)
+            mine[sel] = theirs.reshape((g.B, rows) + theirs.shape[1:])
+        self._sel = sel
 
     # ------------------------------------------------------------------ foot targets
     def _bcast(self, name, nd):
@@ -1071,7 +1116,9 @@ class WalkGenerator:
         beta = fk["ip_beta"](w) - pitch
         li = 0 if limb == "hind" else 1
         width = self.soft[:, li, None, None] * stance_window(w, self.p["duty_factor"][:, None, None]) if soft else 0.0
-        lock = carpus_lock(w, self.p["duty_factor"][:, None, None]) if soft else None
+        d = self.p["duty_factor"][:, None, None]
+        flat = np.where(self.heel_pitch > 0, FLAT_AT, 0.0)[:, None, None] * d
+        lock = carpus_lock(w, d, flat) if soft else None
         return self._chain(limb, body, alpha, beta, tgt, soft=width, lock=lock)
 
     def _reach_deficit(self, active: np.ndarray, n: int = 96):

@@ -123,6 +123,17 @@ class PeriodicPchip:
         m0, m1 = m * hk, np.roll(m, -1, axis=nb) * hk
         self.coef = np.stack([y0, m0, 3 * (y1 - y0) - 2 * m0 - m1, 2 * (y0 - y1) + m0 + m1], -1)  # (..., K, *V, 4)
 
+    def assign(self, rows: np.ndarray, other: "PeriodicPchip") -> None:
+        """Set rows ``rows`` of the first batch axis to ``other``'s keys (the same key count and
+        value shape; its first axis runs over ``rows``), slopes and coefficients included."""
+        if other.x.shape[1:] != self.x.shape[1:] or other.coef.shape[1:] != self.coef.shape[1:]:
+            raise ValueError(f"assign: keys of shape {other.x.shape[1:]} / {other.coef.shape[1:]} into "
+                             f"{self.x.shape[1:]} / {self.coef.shape[1:]}")
+        self.x[rows] = other.x
+        self.y[rows] = other.y
+        self.coef[rows] = other.coef
+        self._h = None
+
     @property
     def h(self) -> np.ndarray:
         """``(..., K)`` interval lengths (the last one wraps to the first knot + 1)."""

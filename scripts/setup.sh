@@ -77,7 +77,7 @@ done_
 
 # ---------------------------------------------------------------- compiled walk kernels
 # numba compiles the walk kernels on first use and caches them next to the module; do it once
-# here (about a minute) so the first `zoomorph walk` and the tests do not pay for it.
+# here (about three minutes) so the first `zoomorph walk` and the tests do not pay for it.
 step "compile the walk kernels (numba cache)"
 .venv/bin/python - <<'PY'
 import zoomorph as zm

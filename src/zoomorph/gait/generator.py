@@ -803,9 +803,10 @@ class WalkGenerator:
 
     def _keys_of(self, sel: np.ndarray) -> None:
         """:meth:`_keys` for the animals ``sel`` alone: their keys are built by a generator of
-        just those animals (sharing this one's arrays, sliced) and written into this one's key
-        arrays, interpolants and packed kernel rows. A lowering round that changes a few
-        animals of a large batch then costs in proportion to those few, not to the batch."""
+        just those animals (from copies of their rows of this one's arrays) and written into
+        this one's key arrays, interpolants and packed kernel rows. A lowering round that
+        changes a few animals of a large batch then costs in proportion to those few, not to
+        the batch."""
         g = object.__new__(WalkGenerator)
         g._k, g.B = self._k, len(sel)
         g.rig = Rig(**{f.name: getattr(self.rig, f.name)[sel] for f in fields(Rig)})

@@ -245,7 +245,6 @@ def test_a_symmetric_walk_has_the_same_keys_on_both_sides(kernel):
         np.testing.assert_array_equal(beta[:3, 0], beta[:3, 1])
 
 
-
 def test_keys_rebuilt_for_the_lowered_animals_alone_are_a_full_rebuilds(monkeypatch):
     """The lowering rounds rebuild the keys of the animals they changed alone
     (WalkGenerator._keys_of): every key, interpolant, packed kernel row, lowering and pose is

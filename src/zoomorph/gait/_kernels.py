@@ -511,6 +511,16 @@ def _reach_target(d, reach, width, joint, end, top):
 
 
 @_jin
+def _reach_goal(d, reach, soft, w, wd, joint, end, top):
+    """_reach_target with the soft zone's width ``soft * _window(w, wd)`` worked out only where it
+    can matter: a distance of at most ``reach - soft`` is its own target whatever the window
+    (the same number: _soft_reach returns it unchanged, and so does the blend)."""
+    if d <= reach - soft:
+        return d
+    return _reach_target(d, reach, soft * _window(w, wd), joint, end, top)
+
+
+@_jin
 def _circle_circle(c1y, c1z, r1, c2y, c2z, r2, py, pz):
     dy, dz = c2y - c1y, c2z - c1z
     d = math.sqrt(dy * dy + dz * dz)
@@ -547,15 +557,16 @@ def _reach_repair(joint, length, lat, top, end, reach):
 
 
 @_jin
-def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle_rest, width):
-    """generator._hind_chain: knee, ankle, mtp, toe, beta, reachable, ankle_goal."""
+def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle_rest, soft, w, wd):
+    """generator._hind_chain: knee, ankle, mtp, toe, beta, reachable, ankle_goal. The soft reach
+    zone's width is soft * _window(w, wd) (:func:`_reach_goal`)."""
     mtp = _sub(toe, _mul(_dir(alpha, lat_toe), L[3]))
     ankle = _sub(mtp, _mul(_dir(beta, lat_meta), L[2]))
     reach = REACH * (L[0] + L[1])
     ok = True
     if repair:
         d = _norm(_sub(ankle, hip))
-        target = _reach_target(d, reach, width, mtp, ankle, hip)
+        target = _reach_goal(d, reach, soft, w, wd, mtp, ankle, hip)
         if target < d:
             nb, na, hit = _reach_repair(mtp, L[2], lat_meta, hip, ankle, target)
             if hit or d > reach:  # an easing the turn cannot reach is dropped
@@ -638,7 +649,7 @@ def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap
 
 @_jin
 def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_vec, swing_rest, k_swing, repair,
-                width, lock):
+                soft, w, wd, lock):
     """generator._fore_chain: shoulder, elbow, wrist, mcp, tip, beta, R_scap, reachable, wrist_goal."""
     mcp = _sub(tip, _mul(_dir(alpha, lat_finger), L[4]))
     wrist = _sub(mcp, _mul(_dir(beta, lat_mc), L[3]))
@@ -656,7 +667,7 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
             break
         if it == 0:
             d = _norm(_sub(wrist, shoulder))
-            target = _reach_target(d, reach, width, mcp, wrist, shoulder)
+            target = _reach_goal(d, reach, soft, w, wd, mcp, wrist, shoulder)
             if not (target < d):
                 break
         nb, nw, hit = _reach_repair(mcp, L[3], lat_mc, shoulder, wrist, target)
@@ -676,21 +687,21 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
 
 
 @_jin
-def _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, repair, width):
+def _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, repair, soft, w, wd):
     hip = _add(sac, _mv(R_pe, _v3(offs, b, 0, side)))
     pl = _mv(R_pe, _v3(pole, b, 0, side))
     knee, ankle, mtp, toe, beta, ok, goal = _hind_chain(hip, tgt, alpha, beta, _lens(L, b, 0), lat[b, 0, side, 0],
-                                                        lat[b, 0, side, 1], pl, repair, sc[b, RB1], width)
+                                                        lat[b, 0, side, 1], pl, repair, sc[b, RB1], soft, w, wd)
     return hip, knee, ankle, mtp, toe, beta, ok, goal
 
 
 @_jin
-def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair, width, lock):
+def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair, soft, w, wd, lock):
     o = _v3(offs, b, 1, side)
     scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
     return (scap,) + _fore_chain(scap, R_tr, tgt, alpha, beta, _lens(L, b, 1), lat[b, 1, side, 0], lat[b, 1, side, 1],
                                  _v3(pole, b, 1, side), _v3(offs, b, 2, side), sc[b, SWING_REST], sc[b, SCAP_SWING],
-                                 repair, width, lock)
+                                 repair, soft, w, wd, lock)
 
 
 # =========================================================================== rotations
@@ -908,10 +919,10 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                     contacts[b, f, foot] = w < d
                     targets[b, f, foot, 0], targets[b, f, foot, 1], targets[b, f, foot, 2] = tgt[0], tgt[1] + dy, tgt[2]
                     pivot[b, f, foot] = pv
-                    width = sc[b, SOFT_H + limb] * _window(w, d)
+                    soft = sc[b, SOFT_H + limb]
                     if limb == 0:
                         hip, knee, ankle, mtp, toe, _, ok, _ = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L,
-                                                                          lat, pole, offs, True, width)
+                                                                          lat, pole, offs, True, soft, w, d)
                         pts = (hip, knee, ankle, mtp, toe)
                         for k in range(5):
                             _putP(pos, P, b, f, i, HIND_IDX[side, k], pts[k], dy)
@@ -919,7 +930,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                         so = so_l if side == 0 else so_r
                         scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
                                                                               beta, sc, L, lat, pole, offs, True,
-                                                                              width, _carpus_strength(w, d, flat))
+                                                                              soft, w, d, _carpus_strength(w, d, flat))
                         pts = (scap, sh, el, wr, mc, tp)
                         for k in range(6):
                             _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)
@@ -1019,10 +1030,10 @@ def _probe_foot(b, limb, side, u, sac, R_pe, spine, R_tr, so, sc, L, lat, pole, 
     # A hard reach limit: the body comes down where a leg would need the repair (generator._limb_chain).
     if limb == 0:
         top, _, _, _, _, _, ok, goal = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, True,
-                                                0.0)
+                                                0.0, 1.0, 0.0)
         return _need(top, goal, sc[b, LIM_H]), 0.0 if ok else 1.0
     _, top, _, _, _, _, _, _, ok, goal = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs,
-                                                  True, 0.0, 0.0)
+                                                  True, 0.0, 1.0, 0.0, 0.0)
     return _need(top, goal, sc[b, LIM_F]), 0.0 if ok else 1.0
 
 
@@ -1136,7 +1147,7 @@ def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat
     not past its lock (generator._search_beta's ``ok``)."""
     if limb == 0:
         hip, knee, ankle, mtp, toe, _, _, _ = _hind_at(b, side, sac, R_pe, tgt, al, be, sc, L, lat, pole, offs, False,
-                                                       0.0)
+                                                       0.0, 1.0, 0.0)
         ok = _norm(_sub(ankle, hip)) <= sc[b, LIM_H]
         tk = _turn(_sub(knee, hip), _sub(ankle, knee))
         ta = _turn(_sub(ankle, knee), _sub(mtp, ankle))
@@ -1144,7 +1155,7 @@ def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat
         ok = ok and (_unwrap(ta, sc[b, RB1]) * sc[b, BS1] > BEND_MARGIN)
     else:
         scap, sh, el, wr, mc, tp, _, _, _, _ = _fore_at(b, side, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs,
-                                                        False, 0.0, 0.0)
+                                                        False, 0.0, 1.0, 0.0, 0.0)
         ok = _norm(_sub(wr, sh)) <= sc[b, LIM_F]
         ts = _turn(_sub(sh, scap), _sub(el, sh))
         e = _sub(wr, el)

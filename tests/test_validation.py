@@ -622,3 +622,62 @@ def test_walk_batch_names_the_invalid_animal():
     L[LOC["knee"], 2] = L[LOC["hip"], 2] + 0.1
     with pytest.raises(ValidationError, match=r"(?s)animal 1 \(horse\).*locations.knee"):
         walk_batch([horse, replace(horse, locations=L), horse])
+
+
+def _on_line(sk, joint: str, upper: str, lower: str, bend: float) -> list[float]:
+    """Where ``joint`` would be with the same two bone lengths and a sagittal bend of ``bend``
+    rad (the sign of a (y, z) turn from upper -> joint to joint -> lower)."""
+    u, lo = np.asarray(sk.location(upper)), np.asarray(sk.location(lower))
+    a = np.linalg.norm(np.asarray(sk.location(joint)) - u)
+    b = np.linalg.norm(lo - np.asarray(sk.location(joint)))
+    d = np.linalg.norm(lo - u)
+    # Triangle with sides a, b and d: the angle at u between u -> lower and u -> joint.
+    ang = math.acos(max(-1.0, min(1.0, (a * a + d * d - b * b) / (2 * a * d)))) if bend else 0.0
+    if bend == 0.0:
+        a = a * d / (a + b)  # on the straight line, in proportion
+    e = (lo - u) / d
+    c, s = math.cos(ang), math.sin(ang) * (1.0 if bend < 0 else -1.0)
+    v = np.array([e[0], c * e[1] - s * e[2], s * e[1] + c * e[2]])
+    return list(u + a * v)
+
+
+@pytest.mark.parametrize("joint, upper, lower", [("knee", "hip", "ankle"), ("ankle", "knee", "mtp"),
+                                                 ("shoulder", "scapula_end", "elbow"), ("elbow", "shoulder", "wrist")])
+@pytest.mark.parametrize("straight", [True, False])
+def test_a_joint_straight_or_bent_the_wrong_way_at_rest_is_refused(joint, upper, lower, straight):
+    """Found by a randomized search: a sampled animal whose knee was straight at rest (+0.06
+    deg, the other way round from every library knee) had no bending direction, and its knee
+    passed through straight in swing (hyperextension frames)."""
+    from zoomorph.skeleton.validate import MIN_REST_BEND, _turns, flag_skeletons
+
+    sk = zm.animal("horse")
+    i = ["knee", "ankle", "shoulder", "elbow"].index(joint)
+    sign = [-1.0, 1.0, -1.0, 1.0][i]
+    rest = _turns(sk.locations)[i]
+    assert rest > MIN_REST_BEND
+    moved = sk.with_locations(**{joint: _on_line(sk, joint, upper, lower, 0.0 if straight else sign * -0.3)})
+    t = _turns(moved.locations)[i]
+    assert (abs(t) < 1e-9) if straight else (t < 0)
+    P = [q for q in problems_skeleton(moved) if q.field == f"locations.{joint}" and "bent at least 2 deg" in q.rule]
+    assert len(P) == 1 and f"line from {upper} to {lower}" in P[0].rule, problems_skeleton(moved)
+    assert flag_skeletons([sk, moved]).tolist() == [False, True]
+    # a bend just over the least one passes
+    ok = sk.with_locations(**{joint: _on_line(sk, joint, upper, lower, sign * (MIN_REST_BEND + 1e-3))})
+    assert not [q for q in problems_skeleton(ok) if "bent at least" in q.rule]
+
+
+@pytest.mark.parametrize("tip, top", [("toe_tip", "ankle"), ("fingertip", "wrist")])
+def test_a_foot_pointing_backwards_is_refused(tip, top):
+    """Found by a randomized search: a plantigrade animal whose ankle stood 22 mm in front of
+    its toe tip; its heel strike, a turn about the heel below the ankle, put the toes 4.6 mm
+    into the ground and dragged the heel 15 mm."""
+    from zoomorph.skeleton.validate import flag_skeletons
+
+    sk = zm.animal("brown_bear")
+    t, a = sk.location(tip), sk.location(top)
+    moved = sk.with_locations(**{tip: [t[0], a[1] - 0.02, t[2]]})
+    P = [q for q in problems_skeleton(moved) if q.field == f"locations.{tip}" and f"in front of {top}" in q.rule]
+    assert len(P) == 1 and "points forward" in P[0].rule
+    assert flag_skeletons([sk, moved]).tolist() == [False, True]
+    level = sk.with_locations(**{tip: [t[0], a[1], t[2]]})
+    assert flag_skeletons([level]).tolist() == [True]

@@ -48,6 +48,33 @@ _NAME_RE = re.compile(r"^[a-z0-9_]+$")
 _BONE_A = np.array([LOC[a] for _, a, _ in BONES])
 _BONE_B = np.array([LOC[b] for _, _, b in BONES])
 
+#: Least bend (rad) of the knee, hock, shoulder and elbow in the rest pose, each in its own
+#: direction (knee and shoulder: the joint in front of the line through its neighbours; hock
+#: and elbow: behind it). A joint straight at rest has no bending direction: the leg IK takes
+#: its pole from the rest bend, and the walk's hyperextension check its sign. The library's
+#: least bends are 11 deg (elephant knee), 13 deg (elephant elbow), 20 deg (hock), 37 deg
+#: (shoulder).
+MIN_REST_BEND = math.radians(2.0)
+#: (joint, its upper and lower neighbour, sign of its bend as a turn in the (y, z) plane).
+_BENDS = (("knee", "hip", "ankle", -1.0), ("ankle", "knee", "mtp", 1.0),
+          ("shoulder", "scapula_end", "elbow", -1.0), ("elbow", "shoulder", "wrist", 1.0))
+_BEND_IDX = np.array([[LOC[u], LOC[j], LOC[lo]] for j, u, lo, _ in _BENDS])  # (4, 3) upper, joint, lower
+_BEND_SIGN = np.array([sg for *_, sg in _BENDS])
+#: Each tip in front of (greater y than) the joint above its foot: the foot points forward (a
+#: plantigrade foot then lands heel first behind its toes, as the walk's heel strike assumes).
+_FEET = (("toe_tip", "ankle"), ("fingertip", "wrist"))
+_FOOT_IDX = np.array([[LOC[t], LOC[a]] for t, a in _FEET])
+
+
+def _turns(L: np.ndarray) -> np.ndarray:
+    """Signed (y, z) turns (rad) at the joints of _BENDS, times their sign: (..., 4), positive
+    where bent the anatomical way. L: (..., 21, 3) locations."""
+    a = L[..., _BEND_IDX[:, 1], :] - L[..., _BEND_IDX[:, 0], :]
+    b = L[..., _BEND_IDX[:, 2], :] - L[..., _BEND_IDX[:, 1], :]
+    cross = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    dot = a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+    return np.arctan2(cross, dot) * _BEND_SIGN
+
 
 def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -135,6 +162,17 @@ def problems_skeleton(sk: Skeleton) -> list[Problem]:
             continue
         if not z(n) > 0:
             P.append(Problem(f"locations.{n}", z(n), "z must be > 0 (above the ground)"))
+    for (j, u, lo, sign), t in zip(_BENDS, _turns(L)):
+        if not t >= MIN_REST_BEND:
+            way = "in front of" if sign < 0 else "behind"
+            P.append(Problem(f"locations.{j}", [float(v) for v in L[LOC[j]]],
+                             f"must be bent at least {math.degrees(MIN_REST_BEND):g} deg at rest, {way} the line "
+                             f"from {u} to {lo} (seen from the side it is {math.degrees(t):+.2f} deg): a straight "
+                             "joint has no bending direction"))
+    for tip, top in _FEET:
+        if not L[LOC[tip], 1] > L[LOC[top], 1]:
+            P.append(Problem(f"locations.{tip}", float(L[LOC[tip], 1]),
+                             f"y must be in front of {top} (y = {L[LOC[top], 1]:.6g}): the foot points forward"))
     return P
 
 
@@ -176,6 +214,8 @@ def flag_skeletons(skeletons: Sequence[Skeleton]) -> np.ndarray:
         geo |= ~(L[:, _SPINE_ORDER[:-1], 1] > L[:, _SPINE_ORDER[1:], 1]).all(axis=1)
         geo |= ~(L[:, LOC["sternum_start"], 1] > L[:, LOC["sternum_end"], 1])
         geo |= ~(L[:, _ABOVE, 2] > 0).all(axis=1)
+        geo |= ~(_turns(L) >= MIN_REST_BEND).all(axis=1)
+        geo |= ~(L[:, _FOOT_IDX[:, 0], 1] > L[:, _FOOT_IDX[:, 1], 1]).all(axis=1)
     return bad | (finite & geo)
 
 

@@ -51,6 +51,7 @@ CARPUS_LOCK_RAMP = 0.1
 FLAT_AT = 0.12
 HEEL_OFF_AT = 0.6
 PRE_LAND = 0.08
+EDGE_PHASES = 4
 EPS = 1e-12
 
 # Columns of ``sc``.
@@ -968,13 +969,32 @@ def _probe_animal(b, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx
                                     _borrowed(sc))
     bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
     fx, fc, fk = _borrowed(fx), _borrowed(fc), _borrowed(fk)
-    m = n // 2 if mirror and _mirrored(b, n, sc, fx, fc, fk) else n
+    mirrored = mirror and _mirrored(b, n, sc, fx, fc, fk)
+    m = n // 2 if mirrored else n
     nh, nf, hh, hf, lo = -np.inf, -np.inf, 0.0, 0.0, np.inf
     for k in range(m):
         r = _probe_at(b, k / n, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk)
         nh, nf = max(nh, r[0], r[1]), max(nf, r[2], r[3])
         lo = min(lo, r[4])
         hh, hf = max(hh, r[5], r[6]), max(hf, r[7], r[8])
+    # Each foot again at EDGE_PHASES local phases just after its lift-off and just before its
+    # touchdown (generator.edge_phases), where a leg can stretch for a few milliseconds between
+    # two of the n phases. A mirrored walk's right feet repeat its left ones there too.
+    d = sc[b, DUTY]
+    for limb in range(2):
+        for side in range(1 if mirrored else 2):
+            for j in range(2 * EDGE_PHASES):
+                k = j % EDGE_PHASES + 1
+                w = d + k / (EDGE_PHASES * n) if j < EDGE_PHASES else 1.0 - k / (EDGE_PHASES * n)
+                u = np.mod(sc[b, PH_HL + 2 * limb + side] + w, 1.0)
+                sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx,
+                                                                                 scc)
+                nd, x = _probe_foot(b, limb, side, u, sac, R_pe, spine, R_tr, so_l if side == 0 else so_r, sc, L, lat,
+                                    pole, offs, fx, fc, fk)
+                if limb == 0:
+                    nh, hh = max(nh, nd), max(hh, x)
+                else:
+                    nf, hf = max(nf, nd), max(hf, x)
     return nh, nf, hh, hf, lo
 
 

@@ -80,6 +80,19 @@ CARPUS_LOCK_RAMP = 0.1
 #: (its right legs repeat the left ones half a cycle later; ``_kernels._probe``): half the
 #: probe's work. False probes the whole cycle, as the numpy generator does (tests compare the two).
 MIRROR_PROBE = True
+#: The probe looks at each foot again at this many local phases just after its lift-off and as
+#: many just before its touchdown, spaced 1 / (EDGE_PHASES n) of the cycle (``edge_phases``):
+#: there a leg can stretch past its reach limit for a few milliseconds between two of the n
+#: evenly spaced phases (found by a randomized search: a hind leg at 0.9995 of its length
+#: 0.3-0.7 % of the cycle after lift-off, which frames at 120 fps then caught as unreachable).
+EDGE_PHASES = 4
+
+
+def edge_phases(d: np.ndarray, n: int) -> np.ndarray:
+    """``(B, 2 EDGE_PHASES)`` local phases of the probe's extra looks for duty factors d (B,):
+    ``d + k / (E n)`` after lift-off, then ``1 - k / (E n)`` before touchdown, k = 1..E."""
+    k = np.arange(1, EDGE_PHASES + 1) / (EDGE_PHASES * n)
+    return np.concatenate([d[:, None] + k, np.broadcast_to(1.0 - k, (d.shape[0], EDGE_PHASES))], 1)
 #: Beta candidates searched around the formula value at the keys (the add-on stepped 10 deg).
 _CANDIDATES = np.radians(np.arange(-75.0, 75.01, 2.5))
 #: The candidates by |offset| (ties: lower index first, as argmin): the release key's search order.
@@ -1124,7 +1137,8 @@ class WalkGenerator:
 
     def _reach_deficit(self, active: np.ndarray, n: int = 96):
         """How far (m) pelvis and neck must come down so that every foot is reachable over the
-        cycle, probing n phases, and how low the skull gets: (B,) hind, (B,) fore (zero for a
+        cycle, probing n phases (and each foot at its EDGE_PHASES after lift-off and before
+        touchdown), and how low the skull gets: (B,) hind, (B,) fore (zero for a
         walk that reaches), (B,) the lowest point of head, brain and snout, and (B, 2) True
         where a hind / fore foot is out of reach at a probed phase even after the per-frame
         repair. Only the animals ``active`` are probed (the others get zeros and +inf)."""
@@ -1164,6 +1178,27 @@ class WalkGenerator:
             need = (top[..., 2] - end[..., 2]) - room  # drop of the girdle that brings the foot in reach
             out[li][active] = np.maximum(need.max(axis=(1, 2)), 0.0)
             past[active, li] = ~np.all(ch["reachable"][active], axis=(1, 2))
+        # Each foot again just after its lift-off and before its touchdown (EDGE_PHASES): the
+        # body at both sides' extra phases, each side's chain taken at its own.
+        E2 = 2 * EDGE_PHASES
+        we = edge_phases(self.p["duty_factor"], n)  # (B, E2)
+        own = np.zeros((2, 2 * E2), bool)
+        own[0, :E2], own[1, E2:] = True, True  # (S, N2): which phases are each side's
+        for li, limb in enumerate(("hind", "fore")):
+            ph = self.phase[limb]  # (B, S)
+            u2 = np.mod(np.concatenate([ph[:, :1] + we, ph[:, 1:] + we], 1), 1.0)  # (B, N2)
+            body = self._body(u2)
+            w = np.mod(u2[:, None, :] - ph[:, :, None], 1.0)
+            tgt, pitch, _ = self._limb_targets(w, limb)
+            ch = self._limb_chain(limb, body, w, tgt, pitch, soft=False)
+            top, end = (ch["hip"], ch["ankle_goal"]) if limb == "hind" else (ch["shoulder"], ch["wrist_goal"])
+            top, end = top[active], end[active]
+            reach = self.reach_limit[active, li, None, None]
+            dxy = np.linalg.norm((end - top)[..., :2], axis=-1)
+            need = (top[..., 2] - end[..., 2]) - np.sqrt(np.maximum(reach**2 - dxy**2, 0.0))
+            need = np.where(own, need, -np.inf)
+            out[li][active] = np.maximum(out[li][active], np.maximum(need.max(axis=(1, 2)), 0.0))
+            past[active, li] |= ~np.all(ch["reachable"][active] | ~own, axis=(1, 2))
         low[active] = lowest[active].min(-1)
         return out[0], out[1], low, past
 

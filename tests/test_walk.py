@@ -357,6 +357,35 @@ def _space():
 # (the lock now waits for foot-flat).
 @example(seed=699, temp=0.5, speed_factor=1.0, duty=0.75, lift=-10.0, r1=0.5, roll=0.0)
 def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
+    _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll)
+
+
+# Open defects a randomized search (113,000 examples of the test above, 2026-12-18) found in
+# random animals, one representative each; strict, so that a fix shows here. The search ran
+# about 0.5 % of its examples into one of these (most near-duplicates of a few animals).
+@pytest.mark.parametrize("seed, temp, speed_factor, duty, lift, r1, roll", [
+    # the fore digit straightens at 41-45 % of the swing instead of 55 %: alpha and beta are
+    # separate interpolants with different knots, and the fold at the lifted key is small
+    pytest.param(313, 1.086510703792535, 1.086510703792535, 0.55, -10.045140555164501, 0.322671451580566,
+                 2.611663070273546, id="digit-straightens-early"),
+    # the carpus lock switches with the sign of the natural fetlock turn: at full strength the
+    # carpus jumps from -18.7 deg to straight in one step
+    pytest.param(1968, 1.2999999999999998, 1.2999999999999998, 0.699494443696071, -47.29681306748837,
+                 0.30692430388870995, 0.0, id="carpus-lock-switches"),
+    # the lock's circle solve takes the other elbow branch than the final IK: the carpus stays
+    # flexed at full lock, then snaps straight; the secant step bends an elbow backwards
+    pytest.param(3728, 1.190687274829982, 1.1540362334622674, 0.6952300532200464, -27.81619273928122,
+                 0.25561047129846953, 3.9957064328964274, id="carpus-lock-elbow-branch"),
+    # a carpus flexed 60-77 deg at contact straightens faster than 4 deg per 1/480 cycle
+    pytest.param(3710, 1.1033131768536864, 1.298572, 0.617228171165348, -36.555574465817855, 0.5062644700358686,
+                 4.955795706226288, id="carpus-lock-ease-in"),
+])
+@pytest.mark.xfail(strict=True, reason="open walk defect found by the randomized search (see the comments)")
+def test_known_open_walk_defects(seed, temp, speed_factor, duty, lift, r1, roll):
+    _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll)
+
+
+def _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
     sk = _space().sample(seed, temperature=temp)
     base = walk_params(sk)[0]
     m = zm.walk(sk, speed=base.speed * speed_factor, duty_factor=duty, alpha_lifted=math.radians(lift), r1=r1,

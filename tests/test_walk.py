@@ -356,6 +356,14 @@ def _space():
 # straightens; the lock's turn of the metacarpal about the MCP dragged the planted heel 23 mm
 # (the lock now waits for foot-flat).
 @example(seed=699, temp=0.5, speed_factor=1.0, duty=0.75, lift=-10.0, r1=0.5, roll=0.0)
+# Found by a randomized search: the fore digit came straight at 41-45 % of the swing instead
+# of 55 % (alpha and beta interpolated with different knots; now a knot holds half the fold
+# halfway from the lifted key to 55 %).
+@example(seed=313, temp=1.086510703792535, speed_factor=1.086510703792535, duty=0.55, lift=-10.045140555164501,
+         r1=0.322671451580566, roll=2.611663070273546)
+# and a hind leg stretched past its reach just after lift-off, between two probe phases
+@example(seed=10000, temp=1.2658461562309622, speed_factor=1.2658461562309622, duty=0.6990254056271268,
+         lift=-17.034388081553175, r1=0.3333333333333333, roll=2.5000650277995984)
 def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
     _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll)
 
@@ -364,10 +372,6 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
 # random animals, one representative each; strict, so that a fix shows here. The search ran
 # about 0.5 % of its examples into one of these (most near-duplicates of a few animals).
 @pytest.mark.parametrize("seed, temp, speed_factor, duty, lift, r1, roll", [
-    # the fore digit straightens at 41-45 % of the swing instead of 55 %: alpha and beta are
-    # separate interpolants with different knots, and the fold at the lifted key is small
-    pytest.param(313, 1.086510703792535, 1.086510703792535, 0.55, -10.045140555164501, 0.322671451580566,
-                 2.611663070273546, id="digit-straightens-early"),
     # the carpus lock switches with the sign of the natural fetlock turn: at full strength the
     # carpus jumps from -18.7 deg to straight in one step
     pytest.param(1968, 1.2999999999999998, 1.2999999999999998, 0.699494443696071, -47.29681306748837,
@@ -429,6 +433,25 @@ def test_found_corners_walk_cleanly(seed, temp, speed_factor, duty, lift, r1, ro
                     pelvis_roll=math.radians(roll), fps=fps)
         q = quality(m)
         assert q.ok, (fps, q.problems)
+
+
+@pytest.mark.parametrize("kernel", ["auto", "numpy"])
+def test_a_leg_stretched_between_probe_phases_is_caught(kernel, monkeypatch):
+    """Found by a randomized search: the sheep's hind leg stretched past its reach limit for a
+    few milliseconds just after lift-off, between two of the probe's 96 phases, so the body
+    was not carried lower and frames at 120 fps came out unreachable. The probe's extra looks
+    at each foot's lift-off and touchdown (generator.EDGE_PHASES) catch it."""
+    if kernel == "numpy":
+        monkeypatch.setenv("ZOOMORPH_KERNEL", "numpy")
+    sk = zm.animal("sheep")
+    base = walk_params(sk)[0]
+    kw = dict(speed=base.speed * 1.219384379120735, duty_factor=0.7195011465843146, alpha_lifted=math.radians(-10.0),
+              r1=0.25, pelvis_roll=math.radians(8.997283332295641))
+    m = zm.walk(sk, fps=120, **kw)
+    assert m.generator.kernel == ("numpy" if kernel == "numpy" else "numba")
+    q = quality(m)
+    assert q.ok and q.unreachable_frames == 0, q.problems
+    assert m.generator.lowered[0, 0] > 0  # the pelvis is carried lower for it
 
 
 def test_quality_detects_broken_motion(motions):

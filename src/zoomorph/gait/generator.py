@@ -970,20 +970,29 @@ class WalkGenerator:
                 # key (the extra keys lie on that curve).
                 # w_e lies between the release and lifted keys (interval 3 of the beta keys),
                 # w_l between the lifted and reach keys (interval 4).
+                # w_m, halfway from the lifted key to w_l, holds half the fold on the metacarpal's
+                # curve there: alpha and beta are separate interpolants with different knots, and
+                # without it the digit came straight at 41-45 % of the swing instead of 55 %
+                # (found by a randomized search; alpha_lifted -10 to -21 deg, a small fold).
                 w_e, w_l = (d + f * (1 - d) for f in DIGIT_STRAIGHT_AT)
-                b_e, b_l = ip_beta.in_interval(w_e[:, None], 3), ip_beta.in_interval(w_l[:, None], 4)  # (B, S)
+                w_lift = d + (1 - d) / 3.0
+                w_m = 0.5 * (w_lift + w_l)
+                b_e = ip_beta.in_interval(w_e[:, None], 3)  # (B, S)
+                b_m, b_l = ip_beta.in_interval(w_m[:, None], 4), ip_beta.in_interval(w_l[:, None], 4)
+                fold = -DIGIT_FOLD * p["alpha_lifted"][:, None]
                 w_reach = d + 0.6 * (1 - d)
                 a_rest_lift = a_l + p["wrist_flex"]
                 if pl.any():
                     plain = PeriodicPchip(np.stack(w_keys + [w_reach], -1),
                                           np.stack(a_keys[:4] + [a_rest_lift, a_c], -1))
-                    p_e, p_l = plain.in_interval(w_e, 3), plain.in_interval(w_l, 4)  # (B,) each
+                    p_e, p_m, p_l = plain.in_interval(w_e, 3), plain.in_interval(w_m, 4), plain.in_interval(w_l, 4)
                 else:
-                    p_e = p_l = a_rest_lift  # unused
+                    p_e = p_m = p_l = a_rest_lift  # unused
                 pl2 = pl[:, None]
-                w_keys = [np.zeros(B), w_ff, w_ho, d, w_e, d + (1 - d) / 3.0, w_l, w_reach]
+                w_keys = [np.zeros(B), w_ff, w_ho, d, w_e, w_lift, w_m, w_l, w_reach]
                 a_keys = [a_c, a_ff, a_ho, a_r, np.where(pl2, p_e[:, None], b_e),
-                          np.where(pl2, a_rest_lift[:, None], b_lift - DIGIT_FOLD * p["alpha_lifted"][:, None]),
+                          np.where(pl2, a_rest_lift[:, None], b_lift + fold),
+                          np.where(pl2, p_m[:, None], b_m + 0.5 * fold),
                           np.where(pl2, p_l[:, None], b_l), a_c]
             self.foot[limb] = dict(
                 w=_side_keys(w_keys, B),
@@ -1277,7 +1286,7 @@ class WalkGenerator:
                        scc=c(self.ip_scap.coef).reshape(B * 2, 3, 4))
 
     def _pack_feet(self) -> None:
-        KF = 8
+        KF = 9  # the most keys of a foot angle (the forelimb's alpha)
         fx = np.zeros((self.B, 2, 2, 2, KF))
         fc = np.zeros((self.B, 2, 2, 2, KF, 4))
         fk = np.zeros((2, 2), np.int64)

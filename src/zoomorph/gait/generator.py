@@ -93,6 +93,8 @@ def edge_phases(d: np.ndarray, n: int) -> np.ndarray:
     ``d + k / (E n)`` after lift-off, then ``1 - k / (E n)`` before touchdown, k = 1..E."""
     k = np.arange(1, EDGE_PHASES + 1) / (EDGE_PHASES * n)
     return np.concatenate([d[:, None] + k, np.broadcast_to(1.0 - k, (d.shape[0], EDGE_PHASES))], 1)
+
+
 #: Beta candidates searched around the formula value at the keys (the add-on stepped 10 deg).
 _CANDIDATES = np.radians(np.arange(-75.0, 75.01, 2.5))
 #: The candidates by |offset| (ties: lower index first, as argmin): the release key's search order.

@@ -21,6 +21,7 @@ from zoomorph.gait.api import walk_params
 from zoomorph.gait.generator import WalkGenerator
 from zoomorph.gait.interp import PeriodicPchip
 from zoomorph.skeleton.library import animal_names
+from zoomorph.skeleton.topology import JOINT
 
 kernels = pytest.importorskip("zoomorph.gait._kernels", reason="numba not installed")
 
@@ -296,3 +297,21 @@ def test_pchip_assign_sets_rows_and_refuses_other_shapes():
     np.testing.assert_array_equal(a.x[[0, 2, 3, 5]], x[[0, 2, 3, 5]])
     with pytest.raises(ValueError, match="assign"):
         a.assign(np.array([0]), PeriodicPchip(x[:1, :3], y[:1, :3], kernels=kernels))
+
+
+def test_kernels_match_numpy_where_the_carpus_lock_stops_at_the_digits_line():
+    """A random animal (found by a randomized search) whose carpus lock would turn the
+    metacarpal past the digit's line: there the metacarpal stops in line with the digit (the
+    fetlock straight), in both generators."""
+    from zoomorph.gait.generator import sagittal_turn
+
+    sk = zm.morphology_space().sample(1968, temperature=1.3)
+    base = walk_params(sk)[0]
+    p = walk_params(sk, speed=base.speed * 1.3, duty_factor=0.699494443696071, alpha_lifted=math.radians(-47.3),
+                    r1=0.30692430388870995, pelvis_roll=0.0)[0]
+    gk, gn, rk, rn = _pair([sk], [p], fps=240.0)
+    _assert_same(gk, gn, rk, rn)
+    stance = rk.contacts[0, :, 2]  # fore left
+    M, W, T = (rk.positions[0][:, JOINT[n]] for n in ("mcp_l", "wrist_l", "fingertip_l"))
+    fetlock = sagittal_turn(M - W, T - M)
+    assert np.sum(stance & (np.abs(fetlock) < 1e-9)) >= 5  # the limit holds at these frames

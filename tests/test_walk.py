@@ -364,18 +364,20 @@ def _space():
 # and a hind leg stretched past its reach just after lift-off, between two probe phases
 @example(seed=10000, temp=1.2658461562309622, speed_factor=1.2658461562309622, duty=0.6990254056271268,
          lift=-17.034388081553175, r1=0.3333333333333333, roll=2.5000650277995984)
+# and a carpus lock that switched on and off with the sign of the natural fetlock turn (the
+# carpus jumped from -18.7 deg to straight in one step; the lock now stops the metacarpal at
+# the digit's line, so it fades out as the natural fetlock comes straight)
+@example(seed=1968, temp=1.2999999999999998, speed_factor=1.2999999999999998, duty=0.699494443696071,
+         lift=-47.29681306748837, r1=0.30692430388870995, roll=0.0)
 def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
     _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll)
 
 
 # Open defects a randomized search (113,000 examples of the test above, 2026-12-18) found in
 # random animals, one representative each; strict, so that a fix shows here. The search ran
-# about 0.5 % of its examples into one of these (most near-duplicates of a few animals).
+# about 0.5 % of its examples into one of these or the fetlock switch fixed since (most
+# near-duplicates of a few animals).
 @pytest.mark.parametrize("seed, temp, speed_factor, duty, lift, r1, roll", [
-    # the carpus lock switches with the sign of the natural fetlock turn: at full strength the
-    # carpus jumps from -18.7 deg to straight in one step
-    pytest.param(1968, 1.2999999999999998, 1.2999999999999998, 0.699494443696071, -47.29681306748837,
-                 0.30692430388870995, 0.0, id="carpus-lock-switches"),
     # the lock's circle solve takes the other elbow branch than the final IK: the carpus stays
     # flexed at full lock, then snaps straight; the secant step bends an elbow backwards
     pytest.param(3728, 1.190687274829982, 1.1540362334622674, 0.6952300532200464, -27.81619273928122,
@@ -408,9 +410,12 @@ def _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
         for turns in _fore_arc_mid_swing(m.resampled(200)):
             assert np.all(turns[:, 1] < 0), (sk.name, np.degrees(turns[:, 1]))
     # Where the carpus lock holds fully, the carpus does not flex against a dorsiflexed fetlock
-    # (the secant step leaves hundredths of a degree; a degree where that step cannot improve).
+    # (the secant step leaves hundredths of a degree; a degree where that step cannot improve;
+    # where the lock stops the metacarpal at the digit's line, the fetlock is straight to the
+    # rounding of the positions).
     for turns in _fore_arc_stance(m):
-        assert not np.any((turns[:, 0] < math.radians(-1.0)) & (turns[:, 1] > 0)), (sk.name, np.degrees(turns[:, :2]))
+        assert not np.any((turns[:, 0] < math.radians(-1.0)) & (turns[:, 1] > 1e-9)), (sk.name,
+                                                                                        np.degrees(turns[:, :2]))
     # and the lock does not make the carpus jump
     assert max(_carpus_steps_in_stance(m.resampled(480))) < 4.0, sk.name
 

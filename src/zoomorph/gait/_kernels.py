@@ -592,12 +592,13 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
 
 
 @_jin
-def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole_w, scap_vec,
-                 swing_rest, k_swing, lock):
+def _carpus_lock(scap, R_th, tip, mcp, alpha, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole_w,
+                 scap_vec, swing_rest, k_swing, lock):
     """generator._carpus_lock for one chain whose IK gave elbow, end: where the carpus flexes
     against the dorsiflexed fetlock, elbow, radius and metacarpal at (1 - lock) of its turn
     (0: straight), the scapula following the wrist, then one secant step in the metacarpal
-    angle. Returns beta, wrist, shoulder, R_scap, elbow, end, reachable."""
+    angle; the metacarpal no further than the digit's line. Returns beta, wrist, shoulder,
+    R_scap, elbow, end, reachable."""
     reach_ok = True
     if not (_cross_yz(_sub(end, elbow), _sub(mcp, end)) < 0.0 and _cross_yz(_sub(mcp, end), _sub(tip, mcp)) > 0.0):
         return beta, wrist, shoulder, R_scap, elbow, end, reach_ok
@@ -644,7 +645,14 @@ def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap
             el3, end3, ok3 = _two_bone(s3, w3, L[1], L[2], pole_w)
             f3 = _turn(_sub(end3, el3), _sub(mcp, end3)) - turn
             if ok3 and abs(f3) < abs(f1):
-                return b3, w3, s3, R3, el3, end3, ok3
+                beta, wrist, shoulder, R_scap, elbow, end, reach_ok = b3, w3, s3, R3, el3, end3, ok3
+    if complete and _cross_yz(_sub(mcp, wrist), _sub(tip, mcp)) < 0.0:
+        # past the digit's line: the metacarpal in line with the digit
+        w4 = _sub(mcp, _mul(_dir(alpha, lat_mc), L[3]))
+        R4 = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(w4, scap))) - swing_rest)))
+        s4 = _add(scap, _mv(R4, scap_vec))
+        el4, end4, ok4 = _two_bone(s4, w4, L[1], L[2], pole_w)
+        return alpha, w4, s4, R4, el4, end4, ok4
     return beta, wrist, shoulder, R_scap, elbow, end, reach_ok
 
 
@@ -679,8 +687,8 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
     elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
     if lock > 0.0 and reach_ok:
         beta, wrist, shoulder, R_scap, elbow, end, reach_ok = _carpus_lock(
-            scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, _mv(R_th, pole), scap_vec,
-            swing_rest, k_swing, lock)
+            scap, R_th, tip, mcp, alpha, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, _mv(R_th, pole),
+            scap_vec, swing_rest, k_swing, lock)
     if not reach_ok:
         mcp = _add(end, _mul(_dir(beta, lat_mc), L[3]))
         tip = _add(mcp, _mul(_dir(alpha, lat_finger), L[4]))

@@ -397,13 +397,16 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair=True, 
                 ik_error=ik.error, ankle_goal=goal)
 
 
-def _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L, lat_mc, pole, rest_scap_vec,
+def _carpus_lock(scap, R_thorax, tip, mcp, alpha, beta, wrist, shoulder, R_scap, ik, L, lat_mc, pole, rest_scap_vec,
                  swing_rest, k_swing, lock):
     """The forelimb's carpus lock of :func:`_fore_chain`: where the carpus would flex against the
     dorsiflexed fetlock, the metacarpal turned about the MCP so that the carpus keeps
-    (1 - lock) of its turn (lock 1: the radius in line with the metacarpal). Returns beta,
-    wrist, shoulder, R_scap and the chain's IK, changed where the lock applies."""
+    (1 - lock) of its turn (lock 1: the radius in line with the metacarpal), but never past
+    the digit's line (the fetlock straight): what the arc needs to bend one way only (report
+    III-B-3), and no jump where the natural fetlock comes straight. Returns beta, wrist,
+    shoulder, R_scap and the chain's IK, changed where the lock applies."""
     Rt_T = np.swapaxes(R_thorax, -1, -2)
+    pole_w = _mv(R_thorax, pole)
     e_w, w_m = ik.end - ik.joint, mcp - ik.end
     # turn signs as cross-product signs (sagittal_turn < 0 <=> cross < 0 for turns short of 180 deg)
     fix = (lock > 0) & ik.reachable & (_cross_yz(e_w, w_m) < 0.0) & (_cross_yz(w_m, tip - mcp) > 0.0)
@@ -439,7 +442,7 @@ def _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L,
             R_scap = np.where(fix[..., None, None], R2, R_scap)
             shoulder = np.where(fix[..., None], scap + _mv(R2, rest_scap_vec), shoulder)
             elbow = np.concatenate([ex[..., None], hit.point], -1)
-        ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
+        ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], pole_w)
         # The elbow the IK's pole puts out of the sagittal plane leaves the turn off by up
         # to a few degrees: one secant step in the metacarpal angle, from the natural pose
         # and this one, taken where it comes closer.
@@ -450,17 +453,34 @@ def _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L,
         w3 = mcp - Lm[..., None] * _dir(b3, lat_mc)
         R3 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, w3 - scap)) - swing_rest))
         s3 = scap + _mv(R3, rest_scap_vec)
-        ik3 = two_bone_ik(s3, w3, L[..., 1], L[..., 2], _mv(R_thorax, pole))
+        ik3 = two_bone_ik(s3, w3, L[..., 1], L[..., 2], pole_w)
         f3 = sagittal_turn(ik3.end - ik3.joint, mcp - ik3.end) - cs
         take = step & ik3.reachable & (np.abs(f3) < np.abs(f1))
         beta = np.where(take, b3, beta)
         wrist = np.where(take[..., None], w3, wrist)
         R_scap = np.where(take[..., None, None], R3, R_scap)
         shoulder = np.where(take[..., None], s3, shoulder)
-        ik = TwoBoneIK(*(np.where(take.reshape(take.shape + (1,) * (a.ndim - take.ndim)), a, b)
-                         for a, b in zip((ik3.joint, ik3.end, ik3.reachable, ik3.error),
-                                         (ik.joint, ik.end, ik.reachable, ik.error))))
+        ik = _ik_where(take, ik3, ik)
+        # Not past the digit's line: where the metacarpal turned so far that the fetlock flexes
+        # (the arc would bend both ways again, the other way round), it stops in line with the
+        # digit. The lock so fades out as the natural fetlock comes straight.
+        over = fix & (_cross_yz(mcp - wrist, tip - mcp) < 0.0)
+        if np.any(over):
+            w4 = mcp - Lm[..., None] * _dir(alpha, lat_mc)
+            R4 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, w4 - scap)) - swing_rest))
+            s4 = scap + _mv(R4, rest_scap_vec)
+            beta = np.where(over, alpha, beta)
+            wrist = np.where(over[..., None], w4, wrist)
+            R_scap = np.where(over[..., None, None], R4, R_scap)
+            shoulder = np.where(over[..., None], s4, shoulder)
+            ik = _ik_where(over, two_bone_ik(s4, w4, L[..., 1], L[..., 2], pole_w), ik)
     return beta, wrist, shoulder, R_scap, ik
+
+
+def _ik_where(take, a, b):
+    """TwoBoneIK a where take (...), else b."""
+    return TwoBoneIK(*(np.where(take.reshape(take.shape + (1,) * (x.ndim - take.ndim)), x, y)
+                       for x, y in zip((a.joint, a.end, a.reachable, a.error), (b.joint, b.end, b.reachable, b.error))))
 
 
 def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, rest_scap_vec, swing_rest, k_swing,
@@ -504,8 +524,8 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
     goal = wrist
     ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
     if lock is not None and np.any(lock > 0):
-        beta, wrist, shoulder, R_scap, ik = _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L,
-                                                         lat_mc, pole, rest_scap_vec, swing_rest, k_swing, lock)
+        beta, wrist, shoulder, R_scap, ik = _carpus_lock(scap, R_thorax, tip, mcp, alpha, beta, wrist, shoulder, R_scap,
+                                                         ik, L, lat_mc, pole, rest_scap_vec, swing_rest, k_swing, lock)
     mcp = np.where(ik.reachable[..., None], mcp, ik.end + L[..., 3, None] * _dir(beta, lat_mc))
     tip = np.where(ik.reachable[..., None], tip, mcp + L[..., 4, None] * _dir(alpha, lat_finger))
     return dict(shoulder=shoulder, elbow=ik.joint, wrist=ik.end, mcp=mcp, tip=tip, beta=beta, R_scap=R_scap,

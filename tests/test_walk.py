@@ -379,7 +379,9 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
 # near-duplicates of a few animals).
 @pytest.mark.parametrize("seed, temp, speed_factor, duty, lift, r1, roll", [
     # the lock's circle solve takes the other elbow branch than the final IK: the carpus stays
-    # flexed at full lock, then snaps straight; the secant step bends an elbow backwards
+    # flexed at full lock, then snaps straight (steps of 76 deg); and, in swing, the elbow
+    # passes 1 deg past straight (its sagittal turn) at the reach limit, the arm reaching 13 %
+    # outward (hyperextension_frames 2)
     pytest.param(3728, 1.190687274829982, 1.1540362334622674, 0.6952300532200464, -27.81619273928122,
                  0.25561047129846953, 3.9957064328964274, id="carpus-lock-elbow-branch"),
     # a carpus flexed 60-77 deg at contact straightens faster than 4 deg per 1/480 cycle

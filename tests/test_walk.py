@@ -387,6 +387,10 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
     # a carpus flexed 60-77 deg at contact straightens faster than 4 deg per 1/480 cycle
     pytest.param(3710, 1.1033131768536864, 1.298572, 0.617228171165348, -36.555574465817855, 0.5062644700358686,
                  4.955795706226288, id="carpus-lock-ease-in"),
+    # found by a 400-example run on 2026-12-18 (the same in the code before that day's lock
+    # change): in mid swing (54 % of it) the shoulder turns 1.5 deg past straight (rest -61 deg)
+    pytest.param(730, 1.01, 1.01, 0.591602568898225, -30.811551153728086, 0.10892177079206414, 5.960464477539063e-08,
+                 id="shoulder-passes-straight-in-swing"),
 ])
 @pytest.mark.xfail(strict=True, reason="open walk defect found by the randomized search (see the comments)")
 def test_known_open_walk_defects(seed, temp, speed_factor, duty, lift, r1, roll):

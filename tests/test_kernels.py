@@ -96,7 +96,7 @@ def test_pchip_coefficients_match_numpy():
 
 
 def test_kernel_constants_are_the_generators():
-    for name in ("REACH", "BEND_MARGIN", "WRIST_LOCK", "CARPUS_LOCK_ROUNDS", "CARPUS_LOCK_RAMP", "FLAT_AT", "HEEL_OFF_AT", "PRE_LAND",
+    for name in ("REACH", "BEND_MARGIN", "WRIST_LOCK", "CARPUS_LOCK_ROUNDS", "CARPUS_LOCK_RAMP", "CARPUS_LOCK_SPAN", "FLAT_AT", "HEEL_OFF_AT", "PRE_LAND",
                  "EDGE_PHASES"):
         assert getattr(kernels, name) == getattr(G, name), name
     np.testing.assert_array_equal(kernels.HIND_IDX, G._HIND_IDX)

@@ -369,6 +369,10 @@ def _space():
 # the digit's line, so it fades out as the natural fetlock comes straight)
 @example(seed=1968, temp=1.2999999999999998, speed_factor=1.2999999999999998, duty=0.699494443696071,
          lift=-47.29681306748837, r1=0.30692430388870995, roll=0.0)
+# and a carpus flexed 60-77 deg at contact that the lock straightened by 5.6 deg per 1/480
+# cycle (its easing is now stretched by the flexion, CARPUS_LOCK_SPAN)
+@example(seed=3710, temp=1.1033131768536864, speed_factor=1.298572, duty=0.617228171165348, lift=-36.555574465817855,
+         r1=0.5062644700358686, roll=4.955795706226288)
 def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
     _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll)
 
@@ -384,9 +388,6 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
     # outward (hyperextension_frames 2)
     pytest.param(3728, 1.190687274829982, 1.1540362334622674, 0.6952300532200464, -27.81619273928122,
                  0.25561047129846953, 3.9957064328964274, id="carpus-lock-elbow-branch"),
-    # a carpus flexed 60-77 deg at contact straightens faster than 4 deg per 1/480 cycle
-    pytest.param(3710, 1.1033131768536864, 1.298572, 0.617228171165348, -36.555574465817855, 0.5062644700358686,
-                 4.955795706226288, id="carpus-lock-ease-in"),
     # found by a 400-example run on 2026-12-18 (the same in the code before that day's lock
     # change): in mid swing (54 % of it) the shoulder turns 1.5 deg past straight (rest -61 deg)
     pytest.param(730, 1.01, 1.01, 0.591602568898225, -30.811551153728086, 0.10892177079206414, 5.960464477539063e-08,
@@ -482,15 +483,20 @@ def test_quality_detects_broken_motion(motions):
 
 def _fore_arc_stance(m):
     """Per forelimb side: the arc elbow-wrist-MCP-fingertip's turns (N, 4) at the stance frames
-    where the carpus lock holds fully (past its easing in and out)."""
-    from zoomorph.gait.generator import FLAT_AT, carpus_lock, sagittal_turn
+    where the carpus lock holds fully (past its easing in and out, each stretched by the
+    carpus flexion where the lock starts and ends, read off the motion there, where the lock
+    is nil)."""
+    from zoomorph.gait.generator import FLAT_AT, carpus_lock, lock_stretch, sagittal_turn
 
     u = np.mod(m.times * m.params.cadence, 1.0)
     d = m.params.duty_factor
     flat = FLAT_AT * d if m.generator.heel_pitch[0] > 0 else 0.0  # a heel strike: from foot-flat on
     out = []
     for s, ph in (("l", m.params.phase_fore_l), ("r", m.params.phase_fore_r)):
-        lock = carpus_lock(np.mod(u - ph, 1.0), d, flat)
+        ends = m.at(np.array([ph + flat, ph + d]) / m.params.cadence).positions
+        E, W, M = (ends[:, JOINT[f"{n}_{s}"]] for n in ("elbow", "wrist", "mcp"))
+        k_in, k_out = lock_stretch(sagittal_turn(W - E, M - W))
+        lock = carpus_lock(np.mod(u - ph, 1.0), d, flat, k_in, k_out)
         st = lock == 1.0
         E, W, M, Fp = (m.positions[st, JOINT[f"{n}_{s}"]] for n in ("elbow", "wrist", "mcp", "fingertip"))
         out.append(np.stack([sagittal_turn(W - E, M - W), sagittal_turn(M - W, Fp - M), sagittal_turn(Fp - M, E - Fp),
@@ -776,3 +782,31 @@ def test_reprs_are_one_line_summaries_not_array_dumps():
     assert "overwritten" in repr(b)
     s = repr(zm.morphology_space())
     assert s.startswith("MorphologySpace(") and "\n" not in s and len(s) < 200
+
+
+def test_the_carpus_lock_eases_a_strongly_flexed_carpus_in_for_longer():
+    """A carpus flexed past CARPUS_LOCK_SPAN where the lock starts (or ends) gets an easing
+    stretched by its flexion / CARPUS_LOCK_SPAN (a random animal's, flexed 60-77 deg at
+    contact, turned 5.6 deg per 1/480 cycle); no library animal's is flexed that far, so
+    their easing is the plain one."""
+    from zoomorph.gait.generator import CARPUS_LOCK_RAMP, CARPUS_LOCK_SPAN, carpus_lock, lock_stretch
+
+    np.testing.assert_array_equal(lock_stretch(np.radians([10.0, 0.0, -19.9])), 1.0)
+    np.testing.assert_allclose(lock_stretch(-3.0 * CARPUS_LOCK_SPAN), 3.0)
+    d = 0.6
+    w = np.linspace(0.0, d, 601)
+    plain, long = carpus_lock(w, d), carpus_lock(w, d, 0.0, 3.0, 1.0)
+    np.testing.assert_allclose(carpus_lock(w[:100] / 3.0, d), long[:100])  # eased in 3x slower
+    assert np.all(long[w >= 3 * CARPUS_LOCK_RAMP * d] == plain[w >= 3 * CARPUS_LOCK_RAMP * d])
+    for name in ANIMALS:
+        sk = zm.animal(name)
+        k_in, k_out = zm.gait.WalkGenerator([sk], [walk_params(sk)[0]])._lock_stretch()
+        assert np.all(k_in == 1.0) and np.all(k_out == 1.0), name
+    sk = _space().sample(3710, temperature=1.1033131768536864)
+    base = walk_params(sk)[0]
+    m = zm.walk(sk, speed=base.speed * 1.298572, duty_factor=0.617228171165348,
+                alpha_lifted=math.radians(-36.555574465817855), r1=0.5062644700358686,
+                pelvis_roll=math.radians(4.955795706226288), fps=40)
+    k_in, _ = m.generator._lock_stretch()
+    assert np.all(k_in > 2.5), k_in
+    assert max(_carpus_steps_in_stance(m.resampled(480))) < 2.5

@@ -48,6 +48,7 @@ BEND_MARGIN = math.radians(0.5)
 WRIST_LOCK = math.radians(10.0)
 CARPUS_LOCK_ROUNDS = 2
 CARPUS_LOCK_RAMP = 0.1
+CARPUS_LOCK_SPAN = math.radians(20.0)
 FLAT_AT = 0.12
 HEEL_OFF_AT = 0.6
 PRE_LAND = 0.08
@@ -476,11 +477,23 @@ def _two_bone(root, target, l1, l2, pole):
 
 
 @_jit
-def _carpus_strength(w, d, flat):
+def _carpus_strength(w, d, flat, k_in, k_out):
     """generator.carpus_lock."""
     if w < d and w >= flat:
-        return _smooth(min(w - flat, d - w) / (CARPUS_LOCK_RAMP * d))
+        return _smooth(min((w - flat) / k_in, (d - w) / k_out) / (CARPUS_LOCK_RAMP * d))
     return 0.0
+
+
+@_jit
+def _lock_stretch(b, side, at, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
+    """generator.lock_stretch of animal b's natural carpus turn (no lock) where its forelimb
+    ``side``'s lock starts or ends, at local phase ``at`` (WalkGenerator._lock_stretch)."""
+    u = np.mod(sc[b, PH_FL + side] + at, 1.0)
+    _, spine, _, R_tr, _, _, _, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+    w, tgt, _, alpha, beta = _foot(b, 1, side, u, sc, offs, fx, fc, fk)
+    _, _, el, wr, mc, _, _, _, _, _ = _fore_at(b, side, spine, R_tr, so_l if side == 0 else so_r, tgt, alpha, beta, sc,
+                                               L, lat, pole, offs, True, sc[b, SOFT_F], w, sc[b, DUTY], 0.0)
+    return max(1.0, -_turn(_sub(wr, el), _sub(mc, wr)) / CARPUS_LOCK_SPAN)
 
 
 @_jit
@@ -892,6 +905,10 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
     I3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     d = sc[b, DUTY]
     flat = FLAT_AT * d if sc[b, HEEL_PITCH] > 0 else 0.0  # the carpus lock starts at foot-flat
+    k_in = (_lock_stretch(b, 0, flat, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk),
+            _lock_stretch(b, 1, flat, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk))
+    k_out = (_lock_stretch(b, 0, d, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk),
+             _lock_stretch(b, 1, d, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk))
     for f0 in range(0, F, FB):
         n = min(FB, F - f0)
         for i in range(n):
@@ -937,9 +954,10 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                             _putP(pos, P, b, f, i, HIND_IDX[side, k], pts[k], dy)
                     else:
                         so = so_l if side == 0 else so_r
+                        lk = _carpus_strength(w, d, flat, k_in[side], k_out[side])
                         scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
                                                                               beta, sc, L, lat, pole, offs, True,
-                                                                              soft, w, d, _carpus_strength(w, d, flat))
+                                                                              soft, w, d, lk)
                         pts = (scap, sh, el, wr, mc, tp)
                         for k in range(6):
                             _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)

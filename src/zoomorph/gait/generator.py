@@ -76,6 +76,9 @@ CARPUS_LOCK_ROUNDS = 2
 #: The carpus lock eases in over this fraction of the stance after contact, and out over the
 #: same before lift-off, so that a carpus flexed at contact straightens without a jump.
 CARPUS_LOCK_RAMP = 0.1
+#: ... stretched for a carpus flexed more than this (rad) where the lock starts (or ends): by
+#: its flexion / CARPUS_LOCK_SPAN, so that the lock straightens no more than this per ramp.
+CARPUS_LOCK_SPAN = math.radians(20.0)
 #: The compiled probe looks at the first half of the cycle only when a walk is mirror-symmetric
 #: (its right legs repeat the left ones half a cycle later; ``_kernels._probe``): half the
 #: probe's work. False probes the whole cycle, as the numpy generator does (tests compare the two).
@@ -610,7 +613,7 @@ def _smooth(s):
     return s * s * (3 - 2 * s)
 
 
-def carpus_lock(w: np.ndarray, d, flat=0.0) -> np.ndarray:
+def carpus_lock(w: np.ndarray, d, flat=0.0, stretch_in=1.0, stretch_out=1.0) -> np.ndarray:
     """Strength in [0, 1] of the forelimb's carpus lock at local phases ``w`` (duty ``d``): 1
     through the stance, eased in (smoothstep) over its first CARPUS_LOCK_RAMP and out over its
     last, 0 in swing.
@@ -618,8 +621,19 @@ def carpus_lock(w: np.ndarray, d, flat=0.0) -> np.ndarray:
     flat: the local phase from which it may start, FLAT_AT x d for a plantigrade hand that
     lands on its heel: until the hand is flat it turns about the heel, a point of the
     metacarpal's frame, and the lock's turn of the metacarpal about the MCP would drag that
-    planted heel along the ground."""
-    return np.where((w < d) & (w >= flat), _smooth(np.minimum(w - flat, d - w) / (CARPUS_LOCK_RAMP * d)), 0.0)
+    planted heel along the ground. stretch_in, stretch_out (>= 1): the easing in and out that
+    many times longer (:func:`lock_stretch`)."""
+    x = np.minimum((w - flat) / stretch_in, (d - w) / stretch_out)
+    return np.where((w < d) & (w >= flat), _smooth(x / (CARPUS_LOCK_RAMP * d)), 0.0)
+
+
+def lock_stretch(carpus_turn):
+    """How many times longer the carpus lock eases in (out) for a natural carpus turn (rad)
+    where it starts (ends): 1 up to CARPUS_LOCK_SPAN of flexion (a negative turn), then in
+    proportion to it, so that the lock straightens a strongly flexed carpus no faster than
+    CARPUS_LOCK_SPAN per CARPUS_LOCK_RAMP of the stance (a random animal's carpus, flexed 77
+    deg at contact, turned 5.6 deg per 1/480 cycle; the library's flex at most 1.6 deg)."""
+    return np.maximum(1.0, -np.asarray(carpus_turn, float) / CARPUS_LOCK_SPAN)
 
 
 class WalkGenerator:
@@ -1163,8 +1177,29 @@ class WalkGenerator:
         width = self.soft[:, li, None, None] * stance_window(w, self.p["duty_factor"][:, None, None]) if soft else 0.0
         d = self.p["duty_factor"][:, None, None]
         flat = np.where(self.heel_pitch > 0, FLAT_AT, 0.0)[:, None, None] * d
-        lock = carpus_lock(w, d, flat) if soft else None
+        lock = None
+        if soft and limb == "fore":
+            k_in, k_out = self._lock_stretch()
+            lock = carpus_lock(w, d, flat, k_in[..., None], k_out[..., None])
         return self._chain(limb, body, alpha, beta, tgt, soft=width, lock=lock)
+
+    def _lock_stretch(self):
+        """(B, S) each, :func:`lock_stretch` of the natural carpus turn where each forelimb's
+        lock starts (contact, or foot-flat after a heel strike) and where it ends (lift-off)."""
+        d = self.p["duty_factor"]
+        flat = np.where(self.heel_pitch > 0, FLAT_AT, 0.0) * d
+        ph = self.phase["fore"]  # (B, S)
+        u = np.mod(np.concatenate([ph + flat[:, None], ph + d[:, None]], 1), 1.0)  # (B, 2 S): starts, ends
+        body = self._body(u)
+        w = np.mod(u[:, None, :] - ph[:, :, None], 1.0)  # (B, S, 2 S)
+        tgt, pitch, _ = self._limb_targets(w, "fore")
+        fk = self.foot["fore"]
+        width = self.soft[:, 1, None, None] * stance_window(w, d[:, None, None])
+        ch = self._chain("fore", body, fk["ip_alpha"](w) - pitch, fk["ip_beta"](w) - pitch, tgt, soft=width)
+        c = sagittal_turn(ch["wrist"] - ch["elbow"], ch["mcp"] - ch["wrist"])  # (B, S, 2 S)
+        S = ph.shape[1]
+        own = np.arange(S)
+        return lock_stretch(c[:, own, own]), lock_stretch(c[:, own, S + own])
 
     def _reach_deficit(self, active: np.ndarray, n: int = 96):
         """How far (m) pelvis and neck must come down so that every foot is reachable over the

@@ -96,8 +96,8 @@ def test_pchip_coefficients_match_numpy():
 
 
 def test_kernel_constants_are_the_generators():
-    for name in ("REACH", "BEND_MARGIN", "WRIST_LOCK", "CARPUS_LOCK_ROUNDS", "CARPUS_LOCK_RAMP", "CARPUS_LOCK_SPAN", "FLAT_AT", "HEEL_OFF_AT", "PRE_LAND",
-                 "EDGE_PHASES"):
+    for name in ("REACH", "BEND_MARGIN", "WRIST_LOCK", "CARPUS_LOCK_ROUNDS", "CARPUS_LOCK_RAMP", "CARPUS_LOCK_SPAN",
+                 "LOCK_ITERATIONS", "LOCK_TURN_RATIO", "FLAT_AT", "HEEL_OFF_AT", "PRE_LAND", "EDGE_PHASES"):
         assert getattr(kernels, name) == getattr(G, name), name
     np.testing.assert_array_equal(kernels.HIND_IDX, G._HIND_IDX)
     np.testing.assert_array_equal(kernels.FORE_IDX, G._FORE_IDX)

@@ -382,14 +382,15 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
 # about 0.5 % of its examples into one of these or the fetlock switch fixed since (most
 # near-duplicates of a few animals).
 @pytest.mark.parametrize("seed, temp, speed_factor, duty, lift, r1, roll", [
-    # the lock's circle solve takes the other elbow branch than the final IK: the carpus stays
-    # flexed at full lock, then snaps straight (steps of 76 deg); and, in swing, the elbow
-    # passes 1 deg past straight (its sagittal turn) at the reach limit, the arm reaching 13 %
-    # outward (hyperextension_frames 2)
+    # in swing, the elbow turns 1 deg past straight (its sagittal turn) at the reach limit, the
+    # arm reaching 13 % outward (hyperextension_frames 2); the same animal's carpus lock took
+    # the other elbow branch than the IK's, and jumped, until the lock was solved on the chain
     pytest.param(3728, 1.190687274829982, 1.1540362334622674, 0.6952300532200464, -27.81619273928122,
-                 0.25561047129846953, 3.9957064328964274, id="carpus-lock-elbow-branch"),
+                 0.25561047129846953, 3.9957064328964274, id="elbow-passes-straight-in-swing"),
     # found by a 400-example run on 2026-12-18 (the same in the code before that day's lock
-    # change): in mid swing (54 % of it) the shoulder turns 1.5 deg past straight (rest -61 deg)
+    # changes): in mid swing (54 % of it) the shoulder turns 1.5 deg past straight (rest -61
+    # deg); its carpus lock, too, jumped (an elbow 39 deg in one step) before it was solved on
+    # the chain
     pytest.param(730, 1.01, 1.01, 0.591602568898225, -30.811551153728086, 0.10892177079206414, 5.960464477539063e-08,
                  id="shoulder-passes-straight-in-swing"),
 ])

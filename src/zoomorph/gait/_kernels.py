@@ -49,6 +49,8 @@ WRIST_LOCK = math.radians(10.0)
 CARPUS_LOCK_ROUNDS = 2
 CARPUS_LOCK_RAMP = 0.1
 CARPUS_LOCK_SPAN = math.radians(20.0)
+LOCK_ITERATIONS = 8
+LOCK_TURN_RATIO = 3.0
 FLAT_AT = 0.12
 HEEL_OFF_AT = 0.6
 PRE_LAND = 0.08
@@ -604,69 +606,58 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
     return knee, end, mtp, toe, beta, ok and reach_ok, goal
 
 
+@_jit
+def _lock_pose(b, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest, k_swing):
+    """generator._lock_pose: wrist, R_scap, shoulder, elbow, end, reachable, carpus turn."""
+    w = _sub(mcp, _mul(_dir(b, lat_mc), L[3]))
+    R = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(w, scap))) - swing_rest)))
+    sh = _add(scap, _mv(R, scap_vec))
+    el, end, ok = _two_bone(sh, w, L[1], L[2], pole_w)
+    return w, R, sh, el, end, ok, _turn(_sub(end, el), _sub(mcp, end))
+
+
 @_jin
-def _carpus_lock(scap, R_th, tip, mcp, alpha, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole_w,
-                 scap_vec, swing_rest, k_swing, lock):
-    """generator._carpus_lock for one chain whose IK gave elbow, end: where the carpus flexes
-    against the dorsiflexed fetlock, elbow, radius and metacarpal at (1 - lock) of its turn
-    (0: straight), the scapula following the wrist, then one secant step in the metacarpal
-    angle; the metacarpal no further than the digit's line. Returns beta, wrist, shoulder,
-    R_scap, elbow, end, reachable."""
-    reach_ok = True
+def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole_w, scap_vec,
+                 swing_rest, k_swing, lock):
+    """generator._carpus_lock for one chain whose IK gave elbow, end: the metacarpal turned from
+    beta toward the digit's line until the carpus keeps (1 - lock) of its turn (regula falsi on
+    the chain), no further than the digit's line, LOCK_TURN_RATIO times the turn asked for
+    and the reach. Returns beta, wrist, shoulder, R_scap, elbow, end, reachable."""
     if not (_cross_yz(_sub(end, elbow), _sub(mcp, end)) < 0.0 and _cross_yz(_sub(mcp, end), _sub(tip, mcp)) > 0.0):
-        return beta, wrist, shoulder, R_scap, elbow, end, reach_ok
+        return beta, wrist, shoulder, R_scap, elbow, end, True
     c0 = _turn(_sub(end, elbow), _sub(mcp, end))
-    turn = c0 * (1.0 - lock)
-    beta0 = beta
-    el = elbow
-    moved = False
-    complete = True
-    lr, lm = L[2], L[3]
-    cc, sc = math.cos(turn), math.sin(turn)
-    D = math.sqrt(lr * lr + lm * lm + 2.0 * lr * lm * cc)
-    cphi, sphi = (lr + lm * cc) / D, lm * sc / D
-    cpsi, spsi = cc * cphi + sc * sphi, sc * cphi - cc * sphi
-    s = math.sqrt(max(0.0, 1.0 - lat_mc * lat_mc))
-    ex = mcp[0] - (lr + lm) * lat_mc
-    for _ in range(CARPUS_LOCK_ROUNDS):
-        dx = ex - shoulder[0]
-        r2 = math.sqrt(max(L[1] * L[1] - dx * dx, 1e-12))
-        hy, hz, hit = _circle_circle(mcp[1], mcp[2], D * s, shoulder[1], shoulder[2], r2, el[1], el[2])
-        if not hit:
-            complete = False
-            break
-        vy, vz = mcp[1] - hy, mcp[2] - hz  # elbow -> MCP
-        r = math.sqrt(vy * vy + vz * vz)
-        vy, vz = vy / r, vz / r
-        my, mz = vy * cpsi - vz * spsi, vy * spsi + vz * cpsi  # the metacarpal's direction
-        beta = math.atan2(-mz, my)
-        wrist = (mcp[0] - lm * lat_mc, mcp[1] - lm * (s * my), mcp[2] - lm * (s * mz))
-        R_scap = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(wrist, scap))) - swing_rest)))
-        shoulder = _add(scap, _mv(R_scap, scap_vec))
-        el = (ex, hy, hz)
-        moved = True
-    if moved:
-        elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], pole_w)
-    if complete:
-        f1 = _turn(_sub(end, elbow), _sub(mcp, end)) - turn
-        f0 = c0 - turn
-        if abs(f1 - f0) > 1e-12:
-            b3 = beta - f1 * (beta - beta0) / (f1 - f0)
-            w3 = _sub(mcp, _mul(_dir(b3, lat_mc), L[3]))
-            R3 = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(w3, scap))) - swing_rest)))
-            s3 = _add(scap, _mv(R3, scap_vec))
-            el3, end3, ok3 = _two_bone(s3, w3, L[1], L[2], pole_w)
-            f3 = _turn(_sub(end3, el3), _sub(mcp, end3)) - turn
-            if ok3 and abs(f3) < abs(f1):
-                beta, wrist, shoulder, R_scap, elbow, end, reach_ok = b3, w3, s3, R3, el3, end3, ok3
-    if complete and _cross_yz(_sub(mcp, wrist), _sub(tip, mcp)) < 0.0:
-        # past the digit's line: the metacarpal in line with the digit
-        w4 = _sub(mcp, _mul(_dir(alpha, lat_mc), L[3]))
-        R4 = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(w4, scap))) - swing_rest)))
-        s4 = _add(scap, _mv(R4, scap_vec))
-        el4, end4, ok4 = _two_bone(s4, w4, L[1], L[2], pole_w)
-        return alpha, w4, s4, R4, el4, end4, ok4
-    return beta, wrist, shoulder, R_scap, elbow, end, reach_ok
+    cs = c0 * (1.0 - lock)
+    most = min(_turn(_sub(mcp, end), _sub(tip, mcp)), LOCK_TURN_RATIO * (cs - c0))
+    cap = max(REACH * (L[1] + L[2]), _norm(_sub(wrist, shoulder)))
+    w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest, k_swing)
+    lo, f_lo = 0.0, c0 - cs
+    hi, f_hi = most, c - cs
+    if f_hi > 0.0:
+        for _ in range(LOCK_ITERATIONS):
+            x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+            fx = _lock_pose(beta - x, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest, k_swing)[6] - cs
+            if fx * f_hi < 0.0:
+                lo, f_lo = hi, f_hi
+            else:
+                f_lo = 0.5 * f_lo
+            hi, f_hi = x, fx
+        most = hi
+        w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest,
+                                             k_swing)
+    if _norm(_sub(w, sh)) > cap:
+        # out of reach: back to where circle (MCP, metacarpal) meets circle (shoulder, cap)
+        s = math.sqrt(max(0.0, 1.0 - lat_mc * lat_mc))
+        far = w
+        for _ in range(CARPUS_LOCK_ROUNDS):
+            r2 = math.sqrt(max(cap * cap - (far[0] - sh[0]) ** 2, 1e-12))
+            hy, hz, hit = _circle_circle(mcp[1], mcp[2], L[3] * s, sh[1], sh[2], r2, far[1], far[2])
+            if hit:
+                bb = math.atan2(-(mcp[2] - hz), mcp[1] - hy)
+                most = min(max(math.atan2(math.sin(beta - bb), math.cos(beta - bb)), 0.0), most)
+            sh = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest, k_swing)[2]
+        w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest,
+                                             k_swing)
+    return beta - most, w, sh, R, el, en, ok
 
 
 @_jin
@@ -700,8 +691,8 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
     elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
     if lock > 0.0 and reach_ok:
         beta, wrist, shoulder, R_scap, elbow, end, reach_ok = _carpus_lock(
-            scap, R_th, tip, mcp, alpha, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, _mv(R_th, pole),
-            scap_vec, swing_rest, k_swing, lock)
+            scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, _mv(R_th, pole), scap_vec,
+            swing_rest, k_swing, lock)
     if not reach_ok:
         mcp = _add(end, _mul(_dir(beta, lat_mc), L[3]))
         tip = _add(mcp, _mul(_dir(alpha, lat_finger), L[4]))

@@ -71,7 +71,7 @@ REACH = 0.998
 SOFT_REACH = 0.03
 BEND_MARGIN = math.radians(0.5)
 WRIST_LOCK = math.radians(10.0)
-#: Rounds of the stance carpus lock (the scapula swing follows the straightened wrist).
+#: Rounds of the stance carpus lock's pull-back to the reach (the scapula swing follows the wrist).
 CARPUS_LOCK_ROUNDS = 2
 #: The carpus lock eases in over this fraction of the stance after contact, and out over the
 #: same before lift-off, so that a carpus flexed at contact straightens without a jump.
@@ -79,6 +79,12 @@ CARPUS_LOCK_RAMP = 0.1
 #: ... stretched for a carpus flexed more than this (rad) where the lock starts (or ends): by
 #: its flexion / CARPUS_LOCK_SPAN, so that the lock straightens no more than this per ramp.
 CARPUS_LOCK_SPAN = math.radians(20.0)
+#: Rounds of regula falsi (Illinois) of the carpus lock's solve.
+LOCK_ITERATIONS = 8
+#: The lock turns the metacarpal by at most this many times the carpus turn it asks for (the
+#: library's turn 0.5-0.8 times it; a far larger turn is the other elbow branch's answer, and
+#: bounding it keeps the lock's onset and easing without a jump).
+LOCK_TURN_RATIO = 3.0
 #: The compiled probe looks at the first half of the cycle only when a walk is mirror-symmetric
 #: (its right legs repeat the left ones half a cycle later; ``_kernels._probe``): half the
 #: probe's work. False probes the whole cycle, as the numpy generator does (tests compare the two).
@@ -400,84 +406,75 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair=True, 
                 ik_error=ik.error, ankle_goal=goal)
 
 
-def _carpus_lock(scap, R_thorax, tip, mcp, alpha, beta, wrist, shoulder, R_scap, ik, L, lat_mc, pole, rest_scap_vec,
+def _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L, lat_mc, pole, rest_scap_vec,
                  swing_rest, k_swing, lock):
     """The forelimb's carpus lock of :func:`_fore_chain`: where the carpus would flex against the
-    dorsiflexed fetlock, the metacarpal turned about the MCP so that the carpus keeps
-    (1 - lock) of its turn (lock 1: the radius in line with the metacarpal), but never past
-    the digit's line (the fetlock straight): what the arc needs to bend one way only (report
-    III-B-3), and no jump where the natural fetlock comes straight. Returns beta, wrist,
-    shoulder, R_scap and the chain's IK, changed where the lock applies."""
-    Rt_T = np.swapaxes(R_thorax, -1, -2)
-    pole_w = _mv(R_thorax, pole)
+    dorsiflexed fetlock, the metacarpal turned about the MCP, from its natural angle toward the
+    digit's line, until the carpus keeps (1 - lock) of its turn (lock 1: the radius in line
+    with the metacarpal; the scapula following the wrist, the elbow the IK's own), but no
+    further than the first of three limits on the way: the digit's line (the fetlock
+    straight: the arc then bends one way only, report III-B-3), the arm's reach (REACH of
+    humerus + radius from the shoulder), and LOCK_TURN_RATIO times the carpus turn asked for.
+    Solved on the chain itself (regula falsi), so that the answer moves with the pose without
+    a jump. Returns beta, wrist, shoulder, R_scap and the chain's IK, changed where the lock
+    applies."""
     e_w, w_m = ik.end - ik.joint, mcp - ik.end
     # turn signs as cross-product signs (sagittal_turn < 0 <=> cross < 0 for turns short of 180 deg)
     fix = (lock > 0) & ik.reachable & (_cross_yz(e_w, w_m) < 0.0) & (_cross_yz(w_m, tip - mcp) > 0.0)
-    if np.any(fix):
-        # The carpus turn kept: none (the radius in line with the metacarpal) at full
-        # strength, the natural one at none. Elbow at the humerus' length from the shoulder
-        # and at D (radius and metacarpal at that turn) from the MCP; the metacarpal at
-        # psi from elbow -> MCP; the scapula follows the wrist.
-        c0 = sagittal_turn(e_w, w_m)
-        cs = c0 * (1.0 - lock)
-        beta0 = beta
-        cc, sc = np.cos(cs), np.sin(cs)
-        Lr, Lm = L[..., 2], L[..., 3]
-        D = np.sqrt(Lr * Lr + Lm * Lm + 2.0 * Lr * Lm * cc)
-        cphi, sphi = (Lr + Lm * cc) / D, Lm * sc / D
-        cpsi, spsi = cc * cphi + sc * sphi, sc * cphi - cc * sphi
+    if not np.any(fix):
+        return beta, wrist, shoulder, R_scap, ik
+    c0 = sagittal_turn(e_w, w_m)
+    cs = c0 * (1.0 - lock)
+    most = np.where(fix, np.minimum(sagittal_turn(w_m, tip - mcp), LOCK_TURN_RATIO * (cs - c0)), 0.0)
+    cap = np.maximum(REACH * (L[..., 1] + L[..., 2]), np.linalg.norm(wrist - shoulder, axis=-1))
+    args = (mcp, L[..., 3], lat_mc, scap, R_thorax, np.swapaxes(R_thorax, -1, -2), k_swing, swing_rest,
+            rest_scap_vec, L, _mv(R_thorax, pole))
+    pose = _lock_pose(beta - most, *args)
+    # Where the carpus turn passes cs on the way, there (Illinois from the natural angle and
+    # the limit); else at the limit.
+    lo, f_lo = np.zeros_like(most), c0 - cs
+    hi, f_hi = most, pose[4] - cs
+    root = fix & (f_hi > 0.0)
+    if np.any(root):
+        for _ in range(LOCK_ITERATIONS):
+            x = np.where(root, hi - f_hi * (hi - lo) / np.where(root, f_hi - f_lo, 1.0), hi)
+            fx = _lock_pose(beta - x, *args)[4] - cs
+            swap = fx * f_hi < 0.0
+            lo, f_lo = np.where(swap, hi, lo), np.where(swap, f_hi, 0.5 * f_lo)
+            hi, f_hi = x, fx
+        most = np.where(root, hi, most)
+        pose = _lock_pose(beta - most, *args)
+    # The reach: where the wrist ends farther than cap from the (following) shoulder, the
+    # metacarpal turned back to where circle (MCP, metacarpal) meets circle (shoulder, cap),
+    # at the crossing nearer that wrist (the same point where the wrist comes to cap).
+    far = fix & (np.linalg.norm(pose[0] - pose[2], axis=-1) > cap)
+    if np.any(far):
         s = np.sqrt(np.maximum(0.0, 1.0 - lat_mc**2))
-        ex = mcp[..., 0] - (Lr + Lm) * lat_mc
-        elbow = ik.joint
+        end, sh = pose[0], pose[2]
         for _ in range(CARPUS_LOCK_ROUNDS):
-            r2 = np.sqrt(np.maximum(L[..., 1] ** 2 - (ex - shoulder[..., 0]) ** 2, 1e-12))
-            hit = circle_circle(mcp[..., 1:], D * s, shoulder[..., 1:], r2, elbow[..., 1:])
-            v = mcp[..., 1:] - hit.point  # elbow -> MCP in (y, z)
-            r = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
-            vy, vz = v[..., 0] / r, v[..., 1] / r
-            my, mz = vy * cpsi - vz * spsi, vy * spsi + vz * cpsi  # the metacarpal's direction
-            b2 = np.arctan2(-mz, my)
-            w2 = mcp - Lm[..., None] * np.stack([lat_mc * np.ones_like(my), s * my, s * mz], -1)
-            fix = fix & hit.ok
-            beta = np.where(fix, b2, beta)
-            wrist = np.where(fix[..., None], w2, wrist)
-            R2 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, wrist - scap)) - swing_rest))
-            R_scap = np.where(fix[..., None, None], R2, R_scap)
-            shoulder = np.where(fix[..., None], scap + _mv(R2, rest_scap_vec), shoulder)
-            elbow = np.concatenate([ex[..., None], hit.point], -1)
-        ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], pole_w)
-        # The elbow the IK's pole puts out of the sagittal plane leaves the turn off by up
-        # to a few degrees: one secant step in the metacarpal angle, from the natural pose
-        # and this one, taken where it comes closer.
-        f1 = sagittal_turn(ik.end - ik.joint, mcp - ik.end) - cs
-        f0 = c0 - cs
-        step = fix & (np.abs(f1 - f0) > 1e-12)
-        b3 = np.where(step, beta - f1 * (beta - beta0) / np.where(step, f1 - f0, 1.0), beta)
-        w3 = mcp - Lm[..., None] * _dir(b3, lat_mc)
-        R3 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, w3 - scap)) - swing_rest))
-        s3 = scap + _mv(R3, rest_scap_vec)
-        ik3 = two_bone_ik(s3, w3, L[..., 1], L[..., 2], pole_w)
-        f3 = sagittal_turn(ik3.end - ik3.joint, mcp - ik3.end) - cs
-        take = step & ik3.reachable & (np.abs(f3) < np.abs(f1))
-        beta = np.where(take, b3, beta)
-        wrist = np.where(take[..., None], w3, wrist)
-        R_scap = np.where(take[..., None, None], R3, R_scap)
-        shoulder = np.where(take[..., None], s3, shoulder)
-        ik = _ik_where(take, ik3, ik)
-        # Not past the digit's line: where the metacarpal turned so far that the fetlock flexes
-        # (the arc would bend both ways again, the other way round), it stops in line with the
-        # digit. The lock so fades out as the natural fetlock comes straight.
-        over = fix & (_cross_yz(mcp - wrist, tip - mcp) < 0.0)
-        if np.any(over):
-            w4 = mcp - Lm[..., None] * _dir(alpha, lat_mc)
-            R4 = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, w4 - scap)) - swing_rest))
-            s4 = scap + _mv(R4, rest_scap_vec)
-            beta = np.where(over, alpha, beta)
-            wrist = np.where(over[..., None], w4, wrist)
-            R_scap = np.where(over[..., None, None], R4, R_scap)
-            shoulder = np.where(over[..., None], s4, shoulder)
-            ik = _ik_where(over, two_bone_ik(s4, w4, L[..., 1], L[..., 2], pole_w), ik)
-    return beta, wrist, shoulder, R_scap, ik
+            r2 = np.sqrt(np.maximum(cap**2 - (end[..., 0] - sh[..., 0]) ** 2, 1e-12))
+            hit = circle_circle(mcp[..., 1:], L[..., 3] * s, sh[..., 1:], r2, end[..., 1:])
+            b = np.arctan2(-(mcp[..., 2] - hit.point[..., 1]), mcp[..., 1] - hit.point[..., 0])
+            most = np.where(far & hit.ok, np.clip(_wrapped(beta - b), 0.0, most), most)
+            sh = _lock_pose(beta - most, *args)[2]
+        pose = _lock_pose(beta - most, *args)
+    return (np.where(fix, beta - most, beta), np.where(fix[..., None], pose[0], wrist),
+            np.where(fix[..., None], pose[2], shoulder), np.where(fix[..., None, None], pose[1], R_scap),
+            _ik_where(fix, pose[3], ik))
+
+
+def _wrapped(a):
+    """Angle a (rad) wrapped to (-pi, pi]."""
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+def _lock_pose(beta, mcp, Lm, lat_mc, scap, R_thorax, Rt_T, k_swing, swing_rest, rest_scap_vec, L, pole_w):
+    """The forelimb with its metacarpal at beta: wrist, R_scap, shoulder, IK and carpus turn."""
+    wrist = mcp - Lm[..., None] * _dir(beta, lat_mc)
+    R = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, wrist - scap)) - swing_rest))
+    shoulder = scap + _mv(R, rest_scap_vec)
+    ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], pole_w)
+    return wrist, R, shoulder, ik, sagittal_turn(ik.end - ik.joint, mcp - ik.end)
 
 
 def _ik_where(take, a, b):
@@ -527,8 +524,8 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
     goal = wrist
     ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
     if lock is not None and np.any(lock > 0):
-        beta, wrist, shoulder, R_scap, ik = _carpus_lock(scap, R_thorax, tip, mcp, alpha, beta, wrist, shoulder, R_scap,
-                                                         ik, L, lat_mc, pole, rest_scap_vec, swing_rest, k_swing, lock)
+        beta, wrist, shoulder, R_scap, ik = _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L,
+                                                         lat_mc, pole, rest_scap_vec, swing_rest, k_swing, lock)
     mcp = np.where(ik.reachable[..., None], mcp, ik.end + L[..., 3, None] * _dir(beta, lat_mc))
     tip = np.where(ik.reachable[..., None], tip, mcp + L[..., 4, None] * _dir(alpha, lat_finger))
     return dict(shoulder=shoulder, elbow=ik.joint, wrist=ik.end, mcp=mcp, tip=tip, beta=beta, R_scap=R_scap,

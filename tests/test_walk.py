@@ -426,6 +426,8 @@ def _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
                                                                                         np.degrees(turns[:, :2]))
     # and the lock does not make the carpus jump
     assert max(_carpus_steps_in_stance(m.resampled(480))) < 4.0, sk.name
+    # nor does any joint jump anywhere in the cycle
+    assert not _joint_jumps(m), (sk.name, _joint_jumps(m))
 
 
 # Corners hypothesis found (duty 0.75, toe barely lifted): the lowering loop stopped while a
@@ -503,6 +505,63 @@ def _fore_arc_stance(m):
         out.append(np.stack([sagittal_turn(W - E, M - W), sagittal_turn(M - W, Fp - M), sagittal_turn(Fp - M, E - Fp),
                              sagittal_turn(E - Fp, W - E)], -1))
     return out
+
+
+#: The sagittal joints of each leg: (joint, its parent end, its child end).
+_LEG_JOINTS = {"shoulder": ("scapula_end", "shoulder", "elbow"), "elbow": ("shoulder", "elbow", "wrist"),
+               "carpus": ("elbow", "wrist", "mcp"), "fetlock": ("wrist", "mcp", "fingertip"),
+               "knee": ("hip", "knee", "ankle"), "hock": ("knee", "ankle", "mtp"), "mtp": ("ankle", "mtp", "toe_tip")}
+
+
+def _joint_jumps(m, rates=(960, 1920, 3840), floor=1.0):
+    """The leg joints (name_side) whose sagittal angle jumps somewhere in the cycle: its largest
+    change from one frame to the next (deg) stays above 0.75x as the sampling rate doubles, twice,
+    and above ``floor`` at the finest; a smooth curve's, kinked or not, halves. {joint: the three
+    largest steps}."""
+    from zoomorph.gait.generator import sagittal_turn
+
+    steps = []
+    for fps in rates:
+        P = m.resampled(fps).positions
+        row = {}
+        for name, (a, j, c) in _LEG_JOINTS.items():
+            for s in "lr":
+                t = sagittal_turn(P[:, JOINT[f"{j}_{s}"]] - P[:, JOINT[f"{a}_{s}"]],
+                                  P[:, JOINT[f"{c}_{s}"]] - P[:, JOINT[f"{j}_{s}"]])
+                d = np.diff(np.concatenate([t, t[:1]]))  # the seam included
+                row[f"{name}_{s}"] = float(np.degrees(np.abs(np.arctan2(np.sin(d), np.cos(d))).max()))
+        steps.append(row)
+    return {k: tuple(round(r[k], 2) for r in steps) for k in steps[0]
+            if steps[2][k] > floor and steps[2][k] > 0.75 * steps[1][k] and steps[1][k] > 0.75 * steps[0][k]}
+
+
+@pytest.mark.parametrize("name", ANIMALS)
+def test_no_joint_jumps_in_a_library_walk(motions, name):
+    """Every leg joint of every library walk moves without a jump, the seam included (the
+    largest step from one frame to the next halves as the sampling rate doubles)."""
+    assert not _joint_jumps(motions[name])
+
+
+def test_the_jump_detector_finds_a_jump():
+    """_joint_jumps on a walk with a jump put in (the right fore's fingertip lifted 2 cm at once
+    for the last 40 % of its stance: the fetlock turns some 3 deg in one step) finds it there,
+    and in the horse's own walk nothing."""
+    import dataclasses
+
+    m = zm.walk(zm.animal("horse"), fps=60)
+    gen = m.generator
+
+    class Jumping:
+        def evaluate(self, t, **kw):
+            r = gen.evaluate(t, **kw)
+            w = np.mod(np.asarray(t) * m.params.cadence - m.params.phase_fore_r, 1.0)
+            late = (w > 0.6 * m.params.duty_factor) & (w < m.params.duty_factor)
+            r.positions[0, late, JOINT["fingertip_r"], 2] += 0.02
+            return r
+
+    assert not _joint_jumps(m)
+    found = _joint_jumps(dataclasses.replace(m, generator=Jumping()))
+    assert set(found) == {"fetlock_r"} and min(found["fetlock_r"]) > 2.0, found
 
 
 def _carpus_steps_in_stance(m):

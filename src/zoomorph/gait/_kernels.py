@@ -49,7 +49,7 @@ WRIST_LOCK = math.radians(10.0)
 CARPUS_LOCK_ROUNDS = 2
 CARPUS_LOCK_RAMP = 0.1
 CARPUS_LOCK_SPAN = math.radians(20.0)
-LOCK_ITERATIONS = 8
+LOCK_ITERATIONS = 5
 LOCK_TURN_RATIO = 3.0
 FLAT_AT = 0.12
 HEEL_OFF_AT = 0.6
@@ -633,17 +633,17 @@ def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap
     lo, f_lo = 0.0, c0 - cs
     hi, f_hi = most, c - cs
     if f_hi > 0.0:
-        for _ in range(LOCK_ITERATIONS):
+        for _ in range(LOCK_ITERATIONS):  # the last pose is the answer's (hi), kept
             x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-            fx = _lock_pose(beta - x, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest, k_swing)[6] - cs
+            w, R, sh, el, en, ok, c = _lock_pose(beta - x, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest,
+                                                 k_swing)
+            fx = c - cs
             if fx * f_hi < 0.0:
                 lo, f_lo = hi, f_hi
             else:
                 f_lo = 0.5 * f_lo
             hi, f_hi = x, fx
         most = hi
-        w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest,
-                                             k_swing)
     if _norm(_sub(w, sh)) > cap:
         # out of reach: back to where circle (MCP, metacarpal) meets circle (shoulder, cap)
         s = math.sqrt(max(0.0, 1.0 - lat_mc * lat_mc))

@@ -79,9 +79,10 @@ CARPUS_LOCK_RAMP = 0.1
 #: ... stretched for a carpus flexed more than this (rad) where the lock starts (or ends): by
 #: its flexion / CARPUS_LOCK_SPAN, so that the lock straightens no more than this per ramp.
 CARPUS_LOCK_SPAN = math.radians(20.0)
-#: Rounds of regula falsi (Illinois) of the carpus lock's solve (5: the library's locked carpi
-#: straight to 1e-6 deg; 6 would be 3e-13).
-LOCK_ITERATIONS = 5
+#: Rounds of regula falsi (Illinois) of the carpus lock's solve (4: the carpus within 6e-4 deg
+#: of its aim at 99 % of the locked frames of the library and 100 random animals, 2e-7 at half;
+#: 3 would leave 0.3 deg, 5 7e-7).
+LOCK_ITERATIONS = 4
 #: The lock turns the metacarpal by at most this many times the carpus turn it asks for (the
 #: library's turn 0.5-0.8 times it; a far larger turn is the other elbow branch's answer, and
 #: bounding it keeps the lock's onset and easing without a jump).

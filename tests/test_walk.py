@@ -418,9 +418,10 @@ def _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
         for turns in _fore_arc_mid_swing(m.resampled(200)):
             assert np.all(turns[:, 1] < 0), (sk.name, np.degrees(turns[:, 1]))
     # Where the carpus lock holds fully, the carpus does not flex against a dorsiflexed fetlock
-    # (the secant step leaves hundredths of a degree; a degree where that step cannot improve;
-    # where the lock stops the metacarpal at the digit's line, the fetlock is straight to the
-    # rounding of the positions).
+    # (the lock's solve leaves about a thousandth of a degree; where it stops the metacarpal at
+    # the digit's line, the fetlock is straight to the rounding of the positions; a lock stopped
+    # short by the arm's reach or LOCK_TURN_RATIO would show here, which 1000 random examples
+    # on 2026-12-18 did not).
     for turns in _fore_arc_stance(m):
         assert not np.any((turns[:, 0] < math.radians(-1.0)) & (turns[:, 1] > 1e-9)), (sk.name,
                                                                                         np.degrees(turns[:, :2]))

@@ -97,7 +97,8 @@ def test_pchip_coefficients_match_numpy():
 
 def test_kernel_constants_are_the_generators():
     for name in ("REACH", "BEND_MARGIN", "WRIST_LOCK", "CARPUS_LOCK_ROUNDS", "CARPUS_LOCK_RAMP", "CARPUS_LOCK_SPAN",
-                 "LOCK_ITERATIONS", "LOCK_TURN_RATIO", "FLAT_AT", "HEEL_OFF_AT", "PRE_LAND", "EDGE_PHASES"):
+                 "LOCK_ITERATIONS", "LOCK_TURN_RATIO", "SHOULDER_GUARD", "GUARD_ITERATIONS", "FLAT_AT", "HEEL_OFF_AT",
+                 "PRE_LAND", "EDGE_PHASES"):
         assert getattr(kernels, name) == getattr(G, name), name
     np.testing.assert_array_equal(kernels.HIND_IDX, G._HIND_IDX)
     np.testing.assert_array_equal(kernels.FORE_IDX, G._FORE_IDX)
@@ -315,3 +316,27 @@ def test_kernels_match_numpy_where_the_carpus_lock_stops_at_the_digits_line():
     M, W, T = (rk.positions[0][:, JOINT[n]] for n in ("mcp_l", "wrist_l", "fingertip_l"))
     fetlock = sagittal_turn(M - W, T - M)
     assert np.sum(stance & (np.abs(fetlock) < 1e-9)) >= 5  # the limit holds at these frames
+
+
+@pytest.mark.parametrize("seed, temp, speed_factor, duty, lift, r1, roll", [
+    (730, 1.01, 1.01, 0.591602568898225, -30.811551153728086, 0.10892177079206414, 0.0),
+    (3728, 1.190687274829982, 1.1540362334622674, 0.6952300532200464, -27.81619273928122, 0.25561047129846953,
+     3.9957064328964274),
+])
+def test_kernels_match_numpy_where_the_arm_reaches_in_line_with_the_scapula(seed, temp, speed_factor, duty, lift, r1,
+                                                                            roll):
+    """Random animals (found by a randomized search) whose forelimb ends its swing reaching in
+    line with a long scapula: the elbow's pole swings with the arm (3728) and the shoulder
+    guard turns the scapula (730), alike in both generators; for 730 the guard engages."""
+    from zoomorph.gait.generator import SHOULDER_GUARD, sagittal_turn
+
+    sk = zm.morphology_space().sample(seed, temperature=temp)
+    base = walk_params(sk)[0]
+    p = walk_params(sk, speed=base.speed * speed_factor, duty_factor=duty, alpha_lifted=math.radians(lift), r1=r1,
+                    pelvis_roll=math.radians(roll))[0]
+    gk, gn, rk, rn = _pair([sk], [p], fps=240.0)
+    _assert_same(gk, gn, rk, rn)
+    P = rk.positions[0]
+    A, S, E = (P[:, JOINT[n]] for n in ("scapula_end_l", "shoulder_l", "elbow_l"))
+    held = np.abs(sagittal_turn(S - A, E - S) + SHOULDER_GUARD) < 1e-9
+    assert (held.sum() >= 3) == (seed == 730), held.sum()

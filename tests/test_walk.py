@@ -17,6 +17,7 @@ from zoomorph.gait.params import G
 from zoomorph.motion import FOOT_JOINTS, forward_kinematics
 from zoomorph.quality import BOUNDS, bends, quality
 from zoomorph.skeleton.topology import JOINT, RIG_BONES
+from zoomorph.gait.generator import SHOULDER_GUARD, sagittal_turn
 
 ANIMALS = zm.animal_names()
 
@@ -377,26 +378,40 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
     _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll)
 
 
-# Open defects a randomized search (113,000 examples of the test above, 2026-12-18) found in
-# random animals, one representative each; strict, so that a fix shows here. The search ran
-# about 0.5 % of its examples into one of these or the fetlock switch fixed since (most
-# near-duplicates of a few animals).
+# Defects a randomized search (113,000 examples of the test above, 2026-12-18) found in
+# random animals whose forelimb reaches in line with a long scapula at the end of its swing
+# (a short arm, a long metacarpal); strict xfails until the next session fixed them.
 @pytest.mark.parametrize("seed, temp, speed_factor, duty, lift, r1, roll", [
-    # in swing, the elbow turns 1 deg past straight (its sagittal turn) at the reach limit, the
-    # arm reaching 13 % outward (hyperextension_frames 2); the same animal's carpus lock took
-    # the other elbow branch than the IK's, and jumped, until the lock was solved on the chain
+    # in swing, the elbow turned 1 deg past straight (its sagittal turn) at the reach limit:
+    # the elbow's pole, fixed in the thorax, came to lie along the forward-reaching arm, and
+    # the elbow bent outward, then the wrong way in the side view. The pole now swings with
+    # the arm. (The same animal's carpus lock took the other elbow branch than the IK's, and
+    # jumped, until the lock was solved on the chain.)
     pytest.param(3728, 1.190687274829982, 1.1540362334622674, 0.6952300532200464, -27.81619273928122,
                  0.25561047129846953, 3.9957064328964274, id="elbow-passes-straight-in-swing"),
-    # found by a 400-example run on 2026-12-18 (the same in the code before that day's lock
-    # changes): in mid swing (54 % of it) the shoulder turns 1.5 deg past straight (rest -61
-    # deg); its carpus lock, too, jumped (an elbow 39 deg in one step) before it was solved on
-    # the chain
+    # in mid swing (54 % of it) the shoulder turned 1.5 deg past straight (rest -61 deg), the
+    # straight arm in line with the scapula; now the shoulder guard turns the scapula.
     pytest.param(730, 1.01, 1.01, 0.591602568898225, -30.811551153728086, 0.10892177079206414, 5.960464477539063e-08,
                  id="shoulder-passes-straight-in-swing"),
 ])
-@pytest.mark.xfail(strict=True, reason="open walk defect found by the randomized search (see the comments)")
-def test_known_open_walk_defects(seed, temp, speed_factor, duty, lift, r1, roll):
+def test_found_swing_hyperextensions_walk_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
     _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll)
+    sk = _space().sample(seed, temperature=temp)
+    base = walk_params(sk)[0]
+    m = zm.walk(sk, speed=base.speed * speed_factor, duty_factor=duty, alpha_lifted=math.radians(lift), r1=r1,
+                pelvis_roll=math.radians(roll), fps=40).resampled(960)
+    P = m.positions
+    for s in "lr":
+        a, b, e = (P[:, JOINT[f"{j}_{s}"]] - P[:, JOINT[f"{i}_{s}"]]
+                   for i, j in (("scapula_end", "shoulder"), ("shoulder", "elbow"), ("elbow", "wrist")))
+        shoulder, elbow = sagittal_turn(a, b), sagittal_turn(b, e)
+        # the guard holds the shoulder SHOULDER_GUARD from straight (to its solve's residual)
+        assert shoulder.max() < -SHOULDER_GUARD + 1e-9, (s, np.degrees(shoulder.max()))
+        assert elbow.min() > 0.0, (s, np.degrees(elbow.min()))
+    if seed == 730:  # the guard is what holds it: at its bound over a stretch of the swing
+        held = np.abs(sagittal_turn(P[:, JOINT["shoulder_l"]] - P[:, JOINT["scapula_end_l"]],
+                                    P[:, JOINT["elbow_l"]] - P[:, JOINT["shoulder_l"]]) + SHOULDER_GUARD) < 1e-9
+        assert held.sum() >= 10, held.sum()
 
 
 def _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):

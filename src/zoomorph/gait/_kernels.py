@@ -51,6 +51,9 @@ CARPUS_LOCK_RAMP = 0.1
 CARPUS_LOCK_SPAN = math.radians(20.0)
 LOCK_ITERATIONS = 4
 LOCK_TURN_RATIO = 3.0
+SHOULDER_GUARD = math.radians(3.0)
+GUARD_ITERATIONS = 6
+TAN_GUARD = math.tan(SHOULDER_GUARD)
 FLAT_AT = 0.12
 HEEL_OFF_AT = 0.6
 PRE_LAND = 0.08
@@ -607,17 +610,18 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
 
 
 @_jit
-def _lock_pose(b, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest, k_swing):
+def _lock_pose(b, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest, k_swing):
     """generator._lock_pose: wrist, R_scap, shoulder, elbow, end, reachable, carpus turn."""
     w = _sub(mcp, _mul(_dir(b, lat_mc), L[3]))
-    R = _mm(R_th, _rx(-k_swing * (_below(_mtv(R_th, _sub(w, scap))) - swing_rest)))
+    sw = _below(_mtv(R_th, _sub(w, scap))) - swing_rest
+    R = _mm(R_th, _rx(-k_swing * sw))
     sh = _add(scap, _mv(R, scap_vec))
-    el, end, ok = _two_bone(sh, w, L[1], L[2], pole_w)
+    el, end, ok = _two_bone(sh, w, L[1], L[2], _mv(R_th, _mv(_rx(-sw), pole)))
     return w, R, sh, el, end, ok, _turn(_sub(end, el), _sub(mcp, end))
 
 
 @_jin
-def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole_w, scap_vec,
+def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole, scap_vec,
                  swing_rest, k_swing, lock):
     """generator._carpus_lock for one chain whose IK gave elbow, end: the metacarpal turned from
     beta toward the digit's line until the carpus keeps (1 - lock) of its turn (regula falsi on
@@ -629,13 +633,13 @@ def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap
     cs = c0 * (1.0 - lock)
     most = min(_turn(_sub(mcp, end), _sub(tip, mcp)), LOCK_TURN_RATIO * (cs - c0))
     cap = max(REACH * (L[1] + L[2]), _norm(_sub(wrist, shoulder)))
-    w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest, k_swing)
+    w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest, k_swing)
     lo, f_lo = 0.0, c0 - cs
     hi, f_hi = most, c - cs
     if f_hi > 0.0:
         for _ in range(LOCK_ITERATIONS):  # the last pose is the answer's (hi), kept
             x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-            w, R, sh, el, en, ok, c = _lock_pose(beta - x, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest,
+            w, R, sh, el, en, ok, c = _lock_pose(beta - x, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest,
                                                  k_swing)
             fx = c - cs
             if fx * f_hi < 0.0:
@@ -654,10 +658,47 @@ def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap
             if hit:
                 bb = math.atan2(-(mcp[2] - hz), mcp[1] - hy)
                 most = min(max(math.atan2(math.sin(beta - bb), math.cos(beta - bb)), 0.0), most)
-            sh = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest, k_swing)[2]
-        w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole_w, scap_vec, swing_rest,
+            sh = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest, k_swing)[2]
+        w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest,
                                              k_swing)
     return beta - most, w, sh, R, el, en, ok
+
+
+@_jit
+def _guard_pose(psi, scap, R_scap, wrist, L, pole_w, scap_vec):
+    """_shoulder_guard's chain with the scapula turned psi further: shoulder turn + guard, R, ..."""
+    R = _mm(R_scap, _rx(psi))
+    sh = _add(scap, _mv(R, scap_vec))
+    el, en, ok = _two_bone(sh, wrist, L[1], L[2], pole_w)
+    return _turn(_sub(sh, scap), _sub(el, sh)) + SHOULDER_GUARD, R, sh, el, en, ok
+
+
+@_jit
+def _shoulder_guard(scap, R_th, wrist, R_scap, shoulder, elbow, end, ok, L, pole, swing_rest, scap_vec):
+    """generator._shoulder_guard for one chain that needs it: R_scap, shoulder, elbow, end,
+    reachable (a call, not inlined: it is rare)."""
+    pole_w = _mv(R_th, _mv(_rx(-(_below(_mtv(R_th, _sub(wrist, scap))) - swing_rest)), pole))
+    a = _sub(shoulder, scap)
+    aw, as_ = _mtv(R_th, _sub(wrist, scap)), _mtv(R_th, a)
+    n_aw, ls = math.hypot(aw[1], aw[2]), math.hypot(as_[1], as_[2])
+    sm = math.sin(SHOULDER_GUARD)
+    sw_len = -ls * math.cos(SHOULDER_GUARD) + math.sqrt(max(n_aw * n_aw - (ls * sm) ** 2, 0.0))
+    alpha = math.asin(min(max(sw_len * sm / max(n_aw, 1e-12), -1.0), 1.0))
+    x = math.atan2(aw[2], aw[1]) + alpha - math.atan2(as_[2], as_[1])
+    lo, f_lo = 0.0, _turn(a, _sub(elbow, shoulder)) + SHOULDER_GUARD
+    hi = math.atan2(math.sin(x), math.cos(x))
+    f_hi, R, sh, el, en, k_ok = _guard_pose(hi, scap, R_scap, wrist, L, pole_w, scap_vec)
+    if not f_hi <= 0.0:
+        return R_scap, shoulder, elbow, end, ok
+    for _ in range(GUARD_ITERATIONS):  # the last pose is the answer's (hi), kept
+        x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        fx, R, sh, el, en, k_ok = _guard_pose(x, scap, R_scap, wrist, L, pole_w, scap_vec)
+        if fx * f_hi < 0.0:
+            lo, f_lo = hi, f_hi
+        else:
+            f_lo = 0.5 * f_lo
+        hi, f_hi = x, fx
+    return R, sh, el, en, k_ok
 
 
 @_jin
@@ -670,7 +711,7 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
     ok = True
     R_scap = R_th
     shoulder = scap
-    target, d = reach, 0.0
+    target, d, sw = reach, 0.0, swing_rest
     for it in range(3 if repair else 1):
         sw = _below(_mtv(R_th, _sub(wrist, scap)))
         phi = -k_swing * (sw - swing_rest)
@@ -688,11 +729,17 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
             break  # an easing the turn cannot reach is dropped
         beta, wrist, ok = nb, nw, hit
     goal = wrist
-    elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, pole))
+    elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, _mv(_rx(-(sw - swing_rest)), pole)))
     if lock > 0.0 and reach_ok:
         beta, wrist, shoulder, R_scap, elbow, end, reach_ok = _carpus_lock(
-            scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, _mv(R_th, pole), scap_vec,
+            scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole, scap_vec,
             swing_rest, k_swing, lock)
+    if repair and reach_ok:
+        a, bb = _sub(shoulder, scap), _sub(elbow, shoulder)
+        dt = a[1] * bb[1] + a[2] * bb[2]
+        if dt > 0.0 and _cross_yz(a, bb) > -TAN_GUARD * dt:
+            R_scap, shoulder, elbow, end, reach_ok = _shoulder_guard(scap, R_th, wrist, R_scap, shoulder, elbow, end,
+                                                                     reach_ok, L, pole, swing_rest, scap_vec)
     if not reach_ok:
         mcp = _add(end, _mul(_dir(beta, lat_mc), L[3]))
         tip = _add(mcp, _mul(_dir(alpha, lat_finger), L[4]))

@@ -87,6 +87,14 @@ LOCK_ITERATIONS = 4
 #: library's turn 0.5-0.8 times it; a far larger turn is the other elbow branch's answer, and
 #: bounding it keeps the lock's onset and easing without a jump).
 LOCK_TURN_RATIO = 3.0
+#: Least shoulder flexion (rad) in a walk: where a forelimb's IK leaves the shoulder's turn
+#: (scapula -> humerus) closer than this to straight, the scapula is turned about its top
+#: until it is this far (``_shoulder_guard``); the library's shoulders stay 28 deg or more
+#: from straight, so it is for random animals whose arm reaches in line with the scapula.
+SHOULDER_GUARD = math.radians(3.0)
+#: Rounds of regula falsi (Illinois) of the shoulder guard's solve (6: the shoulder within 3e-11 rad
+#: of its bound over the guarded frames of random animal 730 at 960 fps; 5 left 4e-6, 3 2e-4).
+GUARD_ITERATIONS = 6
 #: The compiled probe looks at the first half of the cycle only when a walk is mirror-symmetric
 #: (its right legs repeat the left ones half a cycle later; ``_kernels._probe``): half the
 #: probe's work. False probes the whole cycle, as the numpy generator does (tests compare the two).
@@ -174,7 +182,7 @@ class Rig:
     lat_finger: np.ndarray  # (B, S)
     lat_metacarpal: np.ndarray  # (B, S)
     pole_knee: np.ndarray  # (B, S, 3) knee bend direction in the pelvis frame
-    pole_elbow: np.ndarray  # (B, S, 3) elbow bend direction in the thorax frame
+    pole_elbow: np.ndarray  # (B, S, 3) elbow bend direction in the thorax frame at rest (it swings with the arm)
     alpha_hind: np.ndarray  # (B,) rest angles to the ground
     beta_hind: np.ndarray
     alpha_fore: np.ndarray
@@ -430,7 +438,7 @@ def _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L,
     most = np.where(fix, np.minimum(sagittal_turn(w_m, tip - mcp), LOCK_TURN_RATIO * (cs - c0)), 0.0)
     cap = np.maximum(REACH * (L[..., 1] + L[..., 2]), np.linalg.norm(wrist - shoulder, axis=-1))
     args = (mcp, L[..., 3], lat_mc, scap, R_thorax, np.swapaxes(R_thorax, -1, -2), k_swing, swing_rest,
-            rest_scap_vec, L, _mv(R_thorax, pole))
+            rest_scap_vec, L, pole)
     pose = _lock_pose(beta - most, *args)
     # Where the carpus turn passes cs on the way, there (Illinois from the natural angle and
     # the limit); else at the limit.
@@ -465,17 +473,63 @@ def _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L,
             _ik_where(fix, pose[3], ik))
 
 
+def _shoulder_guard(scap, R_thorax, Rt_T, wrist, R_scap, shoulder, ik, L, pole, swing_rest, rest_scap_vec):
+    """Keep the shoulder flexed at least SHOULDER_GUARD: where the chain's IK leaves the turn
+    scapula -> humerus closer to straight (a forelimb reaching in line with its scapula, random
+    animal 730), the scapula turned further about its top (in the thorax's sagittal plane),
+    the wrist kept, until that turn is -SHOULDER_GUARD (Illinois on the chain, the last
+    iterate kept, as the carpus lock does). The bracket's far end puts the scapula where the line shoulder -> wrist
+    turns SHOULDER_GUARD from it (the planar triangle scapula top, shoulder, wrist); the
+    humerus, bent caudally of that line by the elbow, turns further. Returns R_scap, shoulder
+    and the IK, changed where the guard applies."""
+    a, b = shoulder - scap, ik.joint - shoulder
+    dot = a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+    need = ik.reachable & (dot > 0.0) & (_cross_yz(a, b) > -math.tan(SHOULDER_GUARD) * dot)
+    if not np.any(need):
+        return R_scap, shoulder, ik
+    pole_w = _mv(R_thorax @ _rx(-(_below(_mv(Rt_T, wrist - scap)) - swing_rest)), pole)
+
+    def turn_at(psi):
+        R = R_scap @ _rx(psi)
+        sh = scap + _mv(R, rest_scap_vec)
+        k = two_bone_ik(sh, wrist, L[..., 1], L[..., 2], pole_w)
+        return sagittal_turn(sh - scap, k.joint - sh) + SHOULDER_GUARD, R, sh, k
+
+    aw, as_ = _mv(Rt_T, wrist - scap), _mv(Rt_T, a)
+    n_aw, ls = np.hypot(aw[..., 1], aw[..., 2]), np.hypot(as_[..., 1], as_[..., 2])
+    sm = math.sin(SHOULDER_GUARD)
+    sw_len = -ls * math.cos(SHOULDER_GUARD) + np.sqrt(np.maximum(n_aw**2 - (ls * sm) ** 2, 0.0))
+    alpha = np.arcsin(np.clip(sw_len * sm / np.maximum(n_aw, 1e-12), -1.0, 1.0))
+    far = _wrapped(np.arctan2(aw[..., 2], aw[..., 1]) + alpha - np.arctan2(as_[..., 2], as_[..., 1]))
+    lo, f_lo = np.zeros_like(far), sagittal_turn(a, b) + SHOULDER_GUARD
+    hi = np.where(need, far, 0.0)
+    f_hi = turn_at(hi)[0]
+    need = need & (f_hi <= 0.0)  # the far end does not flex it (no such case seen): left as it is
+    if not np.any(need):
+        return R_scap, shoulder, ik
+    for _ in range(GUARD_ITERATIONS):
+        x = np.where(need, hi - f_hi * (hi - lo) / np.where(need, f_hi - f_lo, 1.0), hi)
+        fx = turn_at(x)[0]
+        swap = fx * f_hi < 0.0
+        lo, f_lo = np.where(swap, hi, lo), np.where(swap, f_hi, 0.5 * f_lo)
+        hi, f_hi = x, fx
+    _, R, sh, k = turn_at(np.where(need, hi, 0.0))
+    return (np.where(need[..., None, None], R, R_scap), np.where(need[..., None], sh, shoulder),
+            _ik_where(need, k, ik))
+
+
 def _wrapped(a):
     """Angle a (rad) wrapped to (-pi, pi]."""
     return np.arctan2(np.sin(a), np.cos(a))
 
 
-def _lock_pose(beta, mcp, Lm, lat_mc, scap, R_thorax, Rt_T, k_swing, swing_rest, rest_scap_vec, L, pole_w):
+def _lock_pose(beta, mcp, Lm, lat_mc, scap, R_thorax, Rt_T, k_swing, swing_rest, rest_scap_vec, L, pole):
     """The forelimb with its metacarpal at beta: wrist, R_scap, shoulder, IK and carpus turn."""
     wrist = mcp - Lm[..., None] * _dir(beta, lat_mc)
-    R = R_thorax @ _rx(-k_swing * (_below(_mv(Rt_T, wrist - scap)) - swing_rest))
+    sw = _below(_mv(Rt_T, wrist - scap)) - swing_rest
+    R = R_thorax @ _rx(-k_swing * sw)
     shoulder = scap + _mv(R, rest_scap_vec)
-    ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], pole_w)
+    ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax @ _rx(-sw), pole))
     return wrist, R, shoulder, ik, sagittal_turn(ik.end - ik.joint, mcp - ik.end)
 
 
@@ -490,7 +544,13 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
     """Forelimb from its fingertip target up: MCP, wrist, scapula swing, shoulder, elbow;
     soft as in :func:`_hind_chain`; lock (...) in [0, 1]: how firmly the carpus locks straight
     rather than flex against a dorsiflexed fetlock (:func:`carpus_lock`, the stance frames),
-    which would bend the arc elbow-wrist-MCP-fingertip both ways (report III-B-3)."""
+    which would bend the arc elbow-wrist-MCP-fingertip both ways (report III-B-3).
+
+    The elbow's pole (its rest bend direction in the thorax frame) turns about the thorax's
+    lateral axis by the arm's swing from rest, the angle the scapula follows a share
+    ``k_swing`` of: the elbow keeps bending caudally of the arm's line as the arm swings far
+    forward. A pole fixed in the thorax came to lie along a forward-reaching arm, and a nearly
+    straight elbow then bent the wrong way in the side view (random animal 3728)."""
     mcp = tip - L[..., 4, None] * _dir(alpha, lat_finger)
     wrist = mcp - L[..., 3, None] * _dir(beta, lat_mc)
     reach = REACH * (L[..., 1] + L[..., 2])
@@ -524,10 +584,13 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
         ok = np.where(need, hit.ok, ok)
         wrist = mcp - L[..., 3, None] * _dir(beta, lat_mc)
     goal = wrist
-    ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax, pole))
+    ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax @ _rx(-(sw - swing_rest)), pole))
     if lock is not None and np.any(lock > 0):
         beta, wrist, shoulder, R_scap, ik = _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L,
                                                          lat_mc, pole, rest_scap_vec, swing_rest, k_swing, lock)
+    if repair:
+        R_scap, shoulder, ik = _shoulder_guard(scap, R_thorax, Rt_T, wrist, R_scap, shoulder, ik, L, pole, swing_rest,
+                                               rest_scap_vec)
     mcp = np.where(ik.reachable[..., None], mcp, ik.end + L[..., 3, None] * _dir(beta, lat_mc))
     tip = np.where(ik.reachable[..., None], tip, mcp + L[..., 4, None] * _dir(alpha, lat_finger))
     return dict(shoulder=shoulder, elbow=ik.joint, wrist=ik.end, mcp=mcp, tip=tip, beta=beta, R_scap=R_scap,

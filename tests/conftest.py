@@ -9,8 +9,8 @@ import pytest
 from hypothesis import settings
 
 # CI runs the property tests on a fixed draw (the same examples every run): a random draw there
-# could hit one of the open walk defects of tests/test_walk.py::test_known_open_walk_defects
-# and fail a change that has nothing to do with them. Everywhere else they draw anew each run.
+# could hit a walk defect of a random animal not found yet (tests/test_walk.py lists those found
+# so far) and fail a change that has nothing to do with it. Everywhere else they draw anew.
 settings.register_profile("ci", derandomize=True)
 if os.environ.get("CI", "").strip().lower() in ("1", "true", "yes"):
     settings.load_profile("ci")

@@ -319,15 +319,20 @@ def test_kernels_match_numpy_where_the_carpus_lock_stops_at_the_digits_line():
 
 
 @pytest.mark.parametrize("seed, temp, speed_factor, duty, lift, r1, roll", [
+    # a forelimb that ends its swing reaching in line with a long scapula: the elbow's pole
+    # swings with the arm (3728), the shoulder guard turns the scapula (730)
     (730, 1.01, 1.01, 0.591602568898225, -30.811551153728086, 0.10892177079206414, 0.0),
     (3728, 1.190687274829982, 1.1540362334622674, 0.6952300532200464, -27.81619273928122, 0.25561047129846953,
      3.9957064328964274),
+    # a soft reach easing the metatarsus cannot meet (it ends at the nearest, no longer dropped)
+    (1844, 1.1995546250420512, 0.9585198923576117, 0.6547355461023793, -43.20908936357132, 0.4147002852416406,
+     10.487998696136032),
+    # the digit's extra knot early in the swing
+    (5646, 1.202106450326346, 0.7055735696773653, 0.5661990116397801, -30.702389296081215, 0.25928111926319863, 0.0),
 ])
-def test_kernels_match_numpy_where_the_arm_reaches_in_line_with_the_scapula(seed, temp, speed_factor, duty, lift, r1,
-                                                                            roll):
-    """Random animals (found by a randomized search) whose forelimb ends its swing reaching in
-    line with a long scapula: the elbow's pole swings with the arm (3728) and the shoulder
-    guard turns the scapula (730), alike in both generators; for 730 the guard engages."""
+def test_kernels_match_numpy_for_random_animals_found_by_the_search(seed, temp, speed_factor, duty, lift, r1, roll):
+    """Random animals a randomized search found defects in (tests/test_walk.py): both
+    generators alike; for 730 the shoulder guard engages (its shoulder held at the bound)."""
     from zoomorph.gait.generator import SHOULDER_GUARD, sagittal_turn
 
     sk = zm.morphology_space().sample(seed, temperature=temp)

@@ -374,6 +374,17 @@ def _space():
 # cycle (its easing is now stretched by the flexion, CARPUS_LOCK_SPAN)
 @example(seed=3710, temp=1.1033131768536864, speed_factor=1.298572, duty=0.617228171165348, lift=-36.555574465817855,
          r1=0.5062644700358686, roll=4.955795706226288)
+# Found by a randomized search (10,000 examples, 2026-12-18, fps 40-120): a soft reach easing
+# that turning the metatarsus could not meet (1.5 cm long in side view) was dropped, and the
+# metatarsus snapped back 9 deg at mid-stance (such an easing now ends at the nearest the turn
+# brings the ankle)
+@example(seed=1844, temp=1.1995546250420512, speed_factor=0.9585198923576117, duty=0.6547355461023793,
+         lift=-43.20908936357132, r1=0.4147002852416406, roll=10.487998696136032)
+# and a carpus folding faster than the digit's curve bent the digit 3 deg forward on its
+# metacarpal at 10-20 % of the swing (a knot halfway from 10 % to the lifted key now holds at
+# least half the fold)
+@example(seed=5646, temp=1.202106450326346, speed_factor=0.7055735696773653, duty=0.5661990116397801,
+         lift=-30.702389296081215, r1=0.25928111926319863, roll=0.0)
 def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
     _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll)
 

@@ -65,8 +65,8 @@ SWING_REST, RB0, RB1, RB2, RB3, BS0, BS1, BS2, BS3 = range(9)
 TRI_H0, TRI_H1, TRI_F0, TRI_F1, REST_WRIST, SHOULDER_Y, WIDTH_H, WIDTH_F = range(9, 17)
 DUTY, STRIDE, CADENCE, SPEED, CENTRE_H, CENTRE_F, HEIGHT_H, HEIGHT_F = range(17, 25)
 HEAD_PITCH, SCAP_SWING, HEEL_PITCH, PH_HL, PH_HR, PH_FL, PH_FR, LIM_H, LIM_F = range(25, 34)
-SOFT_H, SOFT_F, HP_COS, HP_SIN = range(34, 38)
-NSC = 38
+SOFT_H, SOFT_F, HP_COS, HP_SIN, SR_COS, SR_SIN = range(34, 40)
+NSC = 40
 
 J = len(JOINTS)
 PARENTS = np.array(JOINT_PARENTS, np.int64)
@@ -497,7 +497,7 @@ def _lock_stretch(b, side, at, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx,
     _, spine, _, R_tr, _, _, _, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
     w, tgt, _, alpha, beta = _foot(b, 1, side, u, sc, offs, fx, fc, fk)
     _, _, el, wr, mc, _, _, _, _, _ = _fore_at(b, side, spine, R_tr, so_l if side == 0 else so_r, tgt, alpha, beta, sc,
-                                               L, lat, pole, offs, True, sc[b, SOFT_F], w, sc[b, DUTY], 0.0)
+                                               L, lat, pole, offs, True, sc[b, SOFT_F], w, sc[b, DUTY], 0.0, True)
     return max(1.0, -_turn(_sub(wr, el), _sub(mc, wr)) / CARPUS_LOCK_SPAN)
 
 
@@ -587,9 +587,8 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
         d = _norm(_sub(ankle, hip))
         target = _reach_goal(d, reach, soft, w, wd, mtp, ankle, hip)
         if target < d:
-            nb, na, hit = _reach_repair(mtp, L[2], lat_meta, hip, ankle, target)
-            if hit or d > reach:  # an easing the turn cannot reach is dropped
-                beta, ankle, ok = nb, na, hit
+            beta, ankle, hit = _reach_repair(mtp, L[2], lat_meta, hip, ankle, target)
+            ok = hit or not (d > reach)  # an easing the turn cannot reach fully ends at the nearest
     knee, end, reach_ok = _two_bone(hip, ankle, L[0], L[1], pole)
     goal = ankle
     if repair:
@@ -610,19 +609,31 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair, ankle
 
 
 @_jit
-def _lock_pose(b, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest, k_swing):
+def _arm_pole(R_th, v, pole, rest_cs):
+    """The elbow's pole in the world (generator._fore_chain): the rest pole (thorax frame) turned
+    about the thorax's x axis by the arm's swing from rest, -(below(v) - swing_rest), v the
+    wrist from the scapula's top in the thorax frame, rest_cs the cosine and sine of swing_rest
+    (the angle difference formulas: no transcendental call)."""
+    n = max(math.sqrt(v[1] * v[1] + v[2] * v[2]), EPS)
+    cs, sn = v[1] / n, -v[2] / n  # cos, sin of below(v)
+    cd, sd = cs * rest_cs[0] + sn * rest_cs[1], sn * rest_cs[0] - cs * rest_cs[1]  # of the swing
+    return _mv(R_th, (pole[0], cd * pole[1] + sd * pole[2], cd * pole[2] - sd * pole[1]))
+
+
+@_jit
+def _lock_pose(b, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest, rest_cs, k_swing):
     """generator._lock_pose: wrist, R_scap, shoulder, elbow, end, reachable, carpus turn."""
     w = _sub(mcp, _mul(_dir(b, lat_mc), L[3]))
-    sw = _below(_mtv(R_th, _sub(w, scap))) - swing_rest
-    R = _mm(R_th, _rx(-k_swing * sw))
+    v = _mtv(R_th, _sub(w, scap))
+    R = _mm(R_th, _rx(-k_swing * (_below(v) - swing_rest)))
     sh = _add(scap, _mv(R, scap_vec))
-    el, end, ok = _two_bone(sh, w, L[1], L[2], _mv(R_th, _mv(_rx(-sw), pole)))
+    el, end, ok = _two_bone(sh, w, L[1], L[2], _arm_pole(R_th, v, pole, rest_cs))
     return w, R, sh, el, end, ok, _turn(_sub(end, el), _sub(mcp, end))
 
 
 @_jin
 def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole, scap_vec,
-                 swing_rest, k_swing, lock):
+                 swing_rest, rest_cs, k_swing, lock):
     """generator._carpus_lock for one chain whose IK gave elbow, end: the metacarpal turned from
     beta toward the digit's line until the carpus keeps (1 - lock) of its turn (regula falsi on
     the chain), no further than the digit's line, LOCK_TURN_RATIO times the turn asked for
@@ -633,14 +644,15 @@ def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap
     cs = c0 * (1.0 - lock)
     most = min(_turn(_sub(mcp, end), _sub(tip, mcp)), LOCK_TURN_RATIO * (cs - c0))
     cap = max(REACH * (L[1] + L[2]), _norm(_sub(wrist, shoulder)))
-    w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest, k_swing)
+    w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest, rest_cs,
+                                         k_swing)
     lo, f_lo = 0.0, c0 - cs
     hi, f_hi = most, c - cs
     if f_hi > 0.0:
         for _ in range(LOCK_ITERATIONS):  # the last pose is the answer's (hi), kept
             x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
             w, R, sh, el, en, ok, c = _lock_pose(beta - x, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest,
-                                                 k_swing)
+                                                 rest_cs, k_swing)
             fx = c - cs
             if fx * f_hi < 0.0:
                 lo, f_lo = hi, f_hi
@@ -658,9 +670,9 @@ def _carpus_lock(scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap
             if hit:
                 bb = math.atan2(-(mcp[2] - hz), mcp[1] - hy)
                 most = min(max(math.atan2(math.sin(beta - bb), math.cos(beta - bb)), 0.0), most)
-            sh = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest, k_swing)[2]
+            sh = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest, rest_cs, k_swing)[2]
         w, R, sh, el, en, ok, c = _lock_pose(beta - most, scap, R_th, mcp, L, lat_mc, pole, scap_vec, swing_rest,
-                                             k_swing)
+                                             rest_cs, k_swing)
     return beta - most, w, sh, R, el, en, ok
 
 
@@ -674,18 +686,28 @@ def _guard_pose(psi, scap, R_scap, wrist, L, pole_w, scap_vec):
 
 
 @_jit
-def _shoulder_guard(scap, R_th, wrist, R_scap, shoulder, elbow, end, ok, L, pole, swing_rest, scap_vec):
-    """generator._shoulder_guard for one chain that needs it: R_scap, shoulder, elbow, end,
-    reachable (a call, not inlined: it is rare)."""
-    pole_w = _mv(R_th, _mv(_rx(-(_below(_mtv(R_th, _sub(wrist, scap))) - swing_rest)), pole))
+def _near_straight(a, b):
+    """generator._shoulder_guard's test: b within SHOULDER_GUARD of a's line, or past it."""
+    dt = a[1] * b[1] + a[2] * b[2]
+    return dt > 0.0 and _cross_yz(a, b) > -TAN_GUARD * dt
+
+
+@_jit
+def _shoulder_guard(scap, R_th, wrist, R_scap, shoulder, elbow, end, ok, L, pole, rest_cs, scap_vec):
+    """generator._shoulder_guard for one chain whose line shoulder -> wrist comes near the
+    scapula's: R_scap, shoulder, elbow, end, reachable (a call, not inlined: it is rare)."""
+    pole_w = _arm_pole(R_th, _mtv(R_th, _sub(wrist, scap)), pole, rest_cs)
     a = _sub(shoulder, scap)
+    f_lo, R, sh, el, en, k_ok = _guard_pose(0.0, scap, R_scap, wrist, L, pole_w, scap_vec)
+    if not (k_ok and _near_straight(a, _sub(el, shoulder))):
+        return R_scap, shoulder, elbow, end, ok
     aw, as_ = _mtv(R_th, _sub(wrist, scap)), _mtv(R_th, a)
     n_aw, ls = math.hypot(aw[1], aw[2]), math.hypot(as_[1], as_[2])
     sm = math.sin(SHOULDER_GUARD)
     sw_len = -ls * math.cos(SHOULDER_GUARD) + math.sqrt(max(n_aw * n_aw - (ls * sm) ** 2, 0.0))
     alpha = math.asin(min(max(sw_len * sm / max(n_aw, 1e-12), -1.0), 1.0))
     x = math.atan2(aw[2], aw[1]) + alpha - math.atan2(as_[2], as_[1])
-    lo, f_lo = 0.0, _turn(a, _sub(elbow, shoulder)) + SHOULDER_GUARD
+    lo = 0.0
     hi = math.atan2(math.sin(x), math.cos(x))
     f_hi, R, sh, el, en, k_ok = _guard_pose(hi, scap, R_scap, wrist, L, pole_w, scap_vec)
     if not f_hi <= 0.0:
@@ -698,23 +720,27 @@ def _shoulder_guard(scap, R_th, wrist, R_scap, shoulder, elbow, end, ok, L, pole
         else:
             f_lo = 0.5 * f_lo
         hi, f_hi = x, fx
+    if not k_ok:  # a guard the arm cannot reach is dropped: it never makes a chain unreachable
+        return R_scap, shoulder, elbow, end, ok
     return R, sh, el, en, k_ok
 
 
 @_jin
-def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_vec, swing_rest, k_swing, repair,
-                soft, w, wd, lock):
-    """generator._fore_chain: shoulder, elbow, wrist, mcp, tip, beta, R_scap, reachable, wrist_goal."""
+def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_vec, swing_rest, rest_cs, k_swing,
+                repair, soft, w, wd, lock, guard):
+    """generator._fore_chain: shoulder, elbow, wrist, mcp, tip, beta, R_scap, reachable, wrist_goal.
+    guard: the shoulder guard (not in the probe: it never makes a chain unreachable, and its
+    call slowed the probe's chains by two thirds where it was only looked at)."""
     mcp = _sub(tip, _mul(_dir(alpha, lat_finger), L[4]))
     wrist = _sub(mcp, _mul(_dir(beta, lat_mc), L[3]))
     reach = REACH * (L[1] + L[2])
     ok = True
     R_scap = R_th
     shoulder = scap
-    target, d, sw = reach, 0.0, swing_rest
+    target, d, v = reach, 0.0, (0.0, 0.0, 0.0)
     for it in range(3 if repair else 1):
-        sw = _below(_mtv(R_th, _sub(wrist, scap)))
-        phi = -k_swing * (sw - swing_rest)
+        v = _mtv(R_th, _sub(wrist, scap))
+        phi = -k_swing * (_below(v) - swing_rest)
         R_scap = _mm(R_th, _rx(phi))
         shoulder = _add(scap, _mv(R_scap, scap_vec))
         if not repair:
@@ -724,22 +750,17 @@ def _fore_chain(scap, R_th, tip, alpha, beta, L, lat_finger, lat_mc, pole, scap_
             target = _reach_goal(d, reach, soft, w, wd, mcp, wrist, shoulder)
             if not (target < d):
                 break
-        nb, nw, hit = _reach_repair(mcp, L[3], lat_mc, shoulder, wrist, target)
-        if it == 0 and not (hit or d > reach):
-            break  # an easing the turn cannot reach is dropped
-        beta, wrist, ok = nb, nw, hit
+        beta, wrist, hit = _reach_repair(mcp, L[3], lat_mc, shoulder, wrist, target)
+        ok = hit or not (d > reach)  # an easing the turn cannot reach fully ends at the nearest
     goal = wrist
-    elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _mv(R_th, _mv(_rx(-(sw - swing_rest)), pole)))
+    elbow, end, reach_ok = _two_bone(shoulder, wrist, L[1], L[2], _arm_pole(R_th, v, pole, rest_cs))
     if lock > 0.0 and reach_ok:
         beta, wrist, shoulder, R_scap, elbow, end, reach_ok = _carpus_lock(
             scap, R_th, tip, mcp, beta, wrist, elbow, end, shoulder, R_scap, L, lat_mc, pole, scap_vec,
-            swing_rest, k_swing, lock)
-    if repair and reach_ok:
-        a, bb = _sub(shoulder, scap), _sub(elbow, shoulder)
-        dt = a[1] * bb[1] + a[2] * bb[2]
-        if dt > 0.0 and _cross_yz(a, bb) > -TAN_GUARD * dt:
-            R_scap, shoulder, elbow, end, reach_ok = _shoulder_guard(scap, R_th, wrist, R_scap, shoulder, elbow, end,
-                                                                     reach_ok, L, pole, swing_rest, scap_vec)
+            swing_rest, rest_cs, k_swing, lock)
+    if guard and repair and reach_ok and _near_straight(_sub(shoulder, scap), _sub(wrist, shoulder)):
+        R_scap, shoulder, elbow, end, reach_ok = _shoulder_guard(scap, R_th, wrist, R_scap, shoulder, elbow, end,
+                                                                 reach_ok, L, pole, rest_cs, scap_vec)
     if not reach_ok:
         mcp = _add(end, _mul(_dir(beta, lat_mc), L[3]))
         tip = _add(mcp, _mul(_dir(alpha, lat_finger), L[4]))
@@ -756,12 +777,13 @@ def _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L, lat, pole, offs, repai
 
 
 @_jin
-def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair, soft, w, wd, lock):
+def _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs, repair, soft, w, wd, lock, guard):
     o = _v3(offs, b, 1, side)
     scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + so)))
     return (scap,) + _fore_chain(scap, R_tr, tgt, alpha, beta, _lens(L, b, 1), lat[b, 1, side, 0], lat[b, 1, side, 1],
-                                 _v3(pole, b, 1, side), _v3(offs, b, 2, side), sc[b, SWING_REST], sc[b, SCAP_SWING],
-                                 repair, soft, w, wd, lock)
+                                 _v3(pole, b, 1, side), _v3(offs, b, 2, side), sc[b, SWING_REST],
+                                 (sc[b, SR_COS], sc[b, SR_SIN]), sc[b, SCAP_SWING], repair, soft, w, wd, lock,
+                                 guard)
 
 
 # =========================================================================== rotations
@@ -995,7 +1017,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                         lk = _carpus_strength(w, d, flat, k_in[side], k_out[side])
                         scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
                                                                               beta, sc, L, lat, pole, offs, True,
-                                                                              soft, w, d, lk)
+                                                                              soft, w, d, lk, True)
                         pts = (scap, sh, el, wr, mc, tp)
                         for k in range(6):
                             _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)
@@ -1117,7 +1139,7 @@ def _probe_foot(b, limb, side, u, sac, R_pe, spine, R_tr, so, sc, L, lat, pole, 
                                                 0.0, 1.0, 0.0)
         return _need(top, goal, sc[b, LIM_H]), 0.0 if ok else 1.0
     _, top, _, _, _, _, _, _, ok, goal = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta, sc, L, lat, pole, offs,
-                                                  True, 0.0, 1.0, 0.0, 0.0)
+                                                  True, 0.0, 1.0, 0.0, 0.0, False)
     return _need(top, goal, sc[b, LIM_F]), 0.0 if ok else 1.0
 
 
@@ -1239,7 +1261,7 @@ def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat
         ok = ok and (_unwrap(ta, sc[b, RB1]) * sc[b, BS1] > BEND_MARGIN)
     else:
         scap, sh, el, wr, mc, tp, _, _, _, _ = _fore_at(b, side, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs,
-                                                        False, 0.0, 1.0, 0.0, 0.0)
+                                                        False, 0.0, 1.0, 0.0, 0.0, False)
         ok = _norm(_sub(wr, sh)) <= sc[b, LIM_F]
         ts = _turn(_sub(sh, scap), _sub(el, sh))
         e = _sub(wr, el)

@@ -386,10 +386,12 @@ def _hind_chain(hip, toe, alpha, beta, L, lat_toe, lat_meta, pole, repair=True, 
             r2 = np.sqrt(np.maximum(target**2 - dx**2, 1e-12))
             hit = circle_circle(mtp[..., 1:], L[..., 2] * s, hip[..., 1:], r2, ankle[..., 1:])
             new_beta = _below(np.concatenate([np.zeros_like(dx)[..., None], mtp[..., 1:] - hit.point], -1))
-            # An easing the turn cannot reach is dropped (the leg is within reach as it is).
-            need = need & (hit.ok | (d > reach))
+            # An easing the turn cannot reach fully ends at the nearest the turn brings the ankle
+            # (the metatarsus toward the hip, where the two crossings meet): the leg is within
+            # reach as it is. Dropping it there made the metatarsus snap back (random animal
+            # 1844: 9 deg in one step at mid-stance, its metatarsus 1.5 cm long in side view).
             beta = np.where(need, new_beta, beta)
-            ok = np.where(need, hit.ok, ok)
+            ok = np.where(need, hit.ok | (d <= reach), ok)
             ankle = mtp - L[..., 2, None] * _dir(beta, lat_meta)
     ik = two_bone_ik(hip, ankle, L[..., 0], L[..., 1], pole)
     goal = ankle
@@ -478,13 +480,25 @@ def _shoulder_guard(scap, R_thorax, Rt_T, wrist, R_scap, shoulder, ik, L, pole, 
     scapula -> humerus closer to straight (a forelimb reaching in line with its scapula, random
     animal 730), the scapula turned further about its top (in the thorax's sagittal plane),
     the wrist kept, until that turn is -SHOULDER_GUARD (Illinois on the chain, the last
-    iterate kept, as the carpus lock does). The bracket's far end puts the scapula where the line shoulder -> wrist
-    turns SHOULDER_GUARD from it (the planar triangle scapula top, shoulder, wrist); the
-    humerus, bent caudally of that line by the elbow, turns further. Returns R_scap, shoulder
-    and the IK, changed where the guard applies."""
-    a, b = shoulder - scap, ik.joint - shoulder
-    dot = a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-    need = ik.reachable & (dot > 0.0) & (_cross_yz(a, b) > -math.tan(SHOULDER_GUARD) * dot)
+    iterate kept, as the carpus lock does). The bracket's far end puts the scapula where the
+    line shoulder -> wrist turns SHOULDER_GUARD from it (the planar triangle scapula top,
+    shoulder, wrist); the humerus, bent caudally of that line by the elbow, turns further.
+
+    Looked at only where that line itself comes within SHOULDER_GUARD of the scapula's (the
+    humerus, bent caudally of it, then turns further, so no other chain can need it), with an
+    IK from the pole of the final wrist. Where the guarded arm would not reach its wrist the
+    guard is dropped, so it never makes a chain unreachable and the probe of
+    :meth:`WalkGenerator._reach_deficit` goes without it (``guard=False``: in the compiled
+    probe its mere call made the chains two thirds slower). Returns R_scap, shoulder and the
+    IK, changed where the guard applies."""
+    a = shoulder - scap
+    tan_g = math.tan(SHOULDER_GUARD)
+
+    def near(b):
+        dot = a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+        return (dot > 0.0) & (_cross_yz(a, b) > -tan_g * dot)
+
+    need = ik.reachable & near(wrist - shoulder)
     if not np.any(need):
         return R_scap, shoulder, ik
     pole_w = _mv(R_thorax @ _rx(-(_below(_mv(Rt_T, wrist - scap)) - swing_rest)), pole)
@@ -495,13 +509,17 @@ def _shoulder_guard(scap, R_thorax, Rt_T, wrist, R_scap, shoulder, ik, L, pole, 
         k = two_bone_ik(sh, wrist, L[..., 1], L[..., 2], pole_w)
         return sagittal_turn(sh - scap, k.joint - sh) + SHOULDER_GUARD, R, sh, k
 
+    f_lo, _, _, k0 = turn_at(np.zeros(need.shape))
+    need = need & k0.reachable & near(k0.joint - shoulder)
+    if not np.any(need):
+        return R_scap, shoulder, ik
     aw, as_ = _mv(Rt_T, wrist - scap), _mv(Rt_T, a)
     n_aw, ls = np.hypot(aw[..., 1], aw[..., 2]), np.hypot(as_[..., 1], as_[..., 2])
     sm = math.sin(SHOULDER_GUARD)
     sw_len = -ls * math.cos(SHOULDER_GUARD) + np.sqrt(np.maximum(n_aw**2 - (ls * sm) ** 2, 0.0))
     alpha = np.arcsin(np.clip(sw_len * sm / np.maximum(n_aw, 1e-12), -1.0, 1.0))
     far = _wrapped(np.arctan2(aw[..., 2], aw[..., 1]) + alpha - np.arctan2(as_[..., 2], as_[..., 1]))
-    lo, f_lo = np.zeros_like(far), sagittal_turn(a, b) + SHOULDER_GUARD
+    lo = np.zeros_like(far)
     hi = np.where(need, far, 0.0)
     f_hi = turn_at(hi)[0]
     need = need & (f_hi <= 0.0)  # the far end does not flex it (no such case seen): left as it is
@@ -514,6 +532,7 @@ def _shoulder_guard(scap, R_thorax, Rt_T, wrist, R_scap, shoulder, ik, L, pole, 
         lo, f_lo = np.where(swap, hi, lo), np.where(swap, f_hi, 0.5 * f_lo)
         hi, f_hi = x, fx
     _, R, sh, k = turn_at(np.where(need, hi, 0.0))
+    need = need & k.reachable  # a guard the arm cannot reach is dropped: it never makes a chain unreachable
     return (np.where(need[..., None, None], R, R_scap), np.where(need[..., None], sh, shoulder),
             _ik_where(need, k, ik))
 
@@ -540,7 +559,7 @@ def _ik_where(take, a, b):
 
 
 def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, rest_scap_vec, swing_rest, k_swing,
-                repair=True, iterations=3, soft=0.0, lock=None):
+                repair=True, iterations=3, soft=0.0, lock=None, guard=True):
     """Forelimb from its fingertip target up: MCP, wrist, scapula swing, shoulder, elbow;
     soft as in :func:`_hind_chain`; lock (...) in [0, 1]: how firmly the carpus locks straight
     rather than flex against a dorsiflexed fetlock (:func:`carpus_lock`, the stance frames),
@@ -578,17 +597,17 @@ def _fore_chain(scap, R_thorax, tip, alpha, beta, L, lat_finger, lat_mc, pole, r
         r2 = np.sqrt(np.maximum(target**2 - dx**2, 1e-12))
         hit = circle_circle(mcp[..., 1:], L[..., 3] * s, shoulder[..., 1:], r2, wrist[..., 1:])
         new_beta = _below(np.concatenate([np.zeros_like(dx)[..., None], mcp[..., 1:] - hit.point], -1))
-        if it == 0:
-            need = need & (hit.ok | (d > reach))  # an easing the turn cannot reach is dropped
         beta = np.where(need, new_beta, beta)
-        ok = np.where(need, hit.ok, ok)
+        # an easing the turn cannot reach fully ends at the nearest it brings the wrist (as in
+        # _hind_chain): the arm is within reach as it is
+        ok = np.where(need, hit.ok | (d <= reach), ok)
         wrist = mcp - L[..., 3, None] * _dir(beta, lat_mc)
     goal = wrist
     ik = two_bone_ik(shoulder, wrist, L[..., 1], L[..., 2], _mv(R_thorax @ _rx(-(sw - swing_rest)), pole))
     if lock is not None and np.any(lock > 0):
         beta, wrist, shoulder, R_scap, ik = _carpus_lock(scap, R_thorax, tip, mcp, beta, wrist, shoulder, R_scap, ik, L,
                                                          lat_mc, pole, rest_scap_vec, swing_rest, k_swing, lock)
-    if repair:
+    if repair and guard:
         R_scap, shoulder, ik = _shoulder_guard(scap, R_thorax, Rt_T, wrist, R_scap, shoulder, ik, L, pole, swing_rest,
                                                rest_scap_vec)
     mcp = np.where(ik.reachable[..., None], mcp, ik.end + L[..., 3, None] * _dir(beta, lat_mc))
@@ -1072,10 +1091,15 @@ class WalkGenerator:
                 # curve there: alpha and beta are separate interpolants with different knots, and
                 # without it the digit came straight at 41-45 % of the swing instead of 55 %
                 # (found by a randomized search; alpha_lifted -10 to -21 deg, a small fold).
+                # Likewise w_n, halfway from w_e to the lifted key, holds at least half the fold
+                # (where the digit's curve without it folds more, the knot lies on that curve):
+                # without it a fast-folding carpus (the metacarpal's curve rising ahead of the
+                # digit's) bent the digit 3 deg forward on its metacarpal at 10-20 % of the swing
+                # (random animal 5646).
                 w_e, w_l = (d + f * (1 - d) for f in DIGIT_STRAIGHT_AT)
                 w_lift = d + (1 - d) / 3.0
-                w_m = 0.5 * (w_lift + w_l)
-                b_e = ip_beta.in_interval(w_e[:, None], 3)  # (B, S)
+                w_m, w_n = 0.5 * (w_lift + w_l), 0.5 * (w_e + w_lift)
+                b_e, b_n = ip_beta.in_interval(w_e[:, None], 3), ip_beta.in_interval(w_n[:, None], 3)  # (B, S)
                 b_m, b_l = ip_beta.in_interval(w_m[:, None], 4), ip_beta.in_interval(w_l[:, None], 4)
                 fold = -DIGIT_FOLD * p["alpha_lifted"][:, None]
                 w_reach = d + 0.6 * (1 - d)
@@ -1083,15 +1107,19 @@ class WalkGenerator:
                 if pl.any():
                     plain = PeriodicPchip(np.stack(w_keys + [w_reach], -1),
                                           np.stack(a_keys[:4] + [a_rest_lift, a_c], -1))
-                    p_e, p_m, p_l = plain.in_interval(w_e, 3), plain.in_interval(w_m, 4), plain.in_interval(w_l, 4)
+                    p_e, p_n = plain.in_interval(w_e, 3), plain.in_interval(w_n, 3)
+                    p_m, p_l = plain.in_interval(w_m, 4), plain.in_interval(w_l, 4)
                 else:
-                    p_e = p_m = p_l = a_rest_lift  # unused
+                    p_e = p_n = p_m = p_l = a_rest_lift  # unused
                 pl2 = pl[:, None]
-                w_keys = [np.zeros(B), w_ff, w_ho, d, w_e, w_lift, w_m, w_l, w_reach]
                 a_keys = [a_c, a_ff, a_ho, a_r, np.where(pl2, p_e[:, None], b_e),
                           np.where(pl2, a_rest_lift[:, None], b_lift + fold),
                           np.where(pl2, p_m[:, None], b_m + 0.5 * fold),
                           np.where(pl2, p_l[:, None], b_l), a_c]
+                w_keys = [np.zeros(B), w_ff, w_ho, d, w_e, w_lift, w_m, w_l, w_reach]
+                a_nat = PeriodicPchip(_side_keys(w_keys, B), _side_keys(a_keys, B)).in_interval(w_n[:, None], 4)
+                a_keys.insert(5, np.where(pl2, p_n[:, None], b_n + np.maximum(a_nat - b_n, 0.5 * fold)))
+                w_keys.insert(5, w_n)
             self.foot[limb] = dict(
                 w=_side_keys(w_keys, B),
                 alpha=_side_keys(a_keys, B),
@@ -1102,7 +1130,7 @@ class WalkGenerator:
             fk["ip_alpha"] = PeriodicPchip(fk["w"], fk["alpha"], kernels=self._k)
             fk["ip_beta"] = ip_beta
 
-    def _chain(self, limb, body, alpha, beta, tgt, repair=True, soft=0.0, lock=None):
+    def _chain(self, limb, body, alpha, beta, tgt, repair=True, soft=0.0, lock=None, guard=True):
         """Limb chains for both sides at the frames of ``body`` (B, N); alpha, beta: (B, S, N);
         tgt: (B, S, N, 3); soft: (B, S, N) soft reach widths. (Key poses with candidate axes go
         through :meth:`_chain_keys`.)"""
@@ -1121,7 +1149,7 @@ class WalkGenerator:
         ch = _fore_chain(scap, R_th, tgt, alpha, beta, rig.lengths_fore[:, None, None], rig.lat_finger[:, :, None],
                          rig.lat_metacarpal[:, :, None], rig.pole_elbow[:, :, None], self.off["scap_vec"][:, :, None],
                          rig.swing_rest[:, None, None], self.p["scapula_swing"][:, None, None], repair=repair,
-                         soft=soft, lock=lock)
+                         soft=soft, lock=lock, guard=guard)
         ch["scap"] = np.broadcast_to(scap, ch["shoulder"].shape)
         return ch
 
@@ -1243,7 +1271,7 @@ class WalkGenerator:
         if soft and limb == "fore":
             k_in, k_out = self._lock_stretch()
             lock = carpus_lock(w, d, flat, k_in[..., None], k_out[..., None])
-        return self._chain(limb, body, alpha, beta, tgt, soft=width, lock=lock)
+        return self._chain(limb, body, alpha, beta, tgt, soft=width, lock=lock, guard=soft)
 
     def _lock_stretch(self):
         """(B, S) each, :func:`lock_stretch` of the natural carpus turn where each forelimb's
@@ -1377,7 +1405,8 @@ class WalkGenerator:
                          self.off["heel_fore"]], 1)
         sc = np.zeros((B, k.NSC))
         cols = {
-            k.SWING_REST: rig.swing_rest, k.REST_WRIST: rig.rest_wrist, k.SHOULDER_Y: rig.shoulder_y,
+            k.SWING_REST: rig.swing_rest, k.SR_COS: np.cos(rig.swing_rest), k.SR_SIN: np.sin(rig.swing_rest),
+            k.REST_WRIST: rig.rest_wrist, k.SHOULDER_Y: rig.shoulder_y,
             k.TRI_H0: rig.tri_hind[:, 0], k.TRI_H1: rig.tri_hind[:, 1], k.TRI_F0: rig.tri_fore[:, 0],
             k.TRI_F1: rig.tri_fore[:, 1], k.WIDTH_H: self.width["hind"], k.WIDTH_F: self.width["fore"],
             k.DUTY: p["duty_factor"], k.STRIDE: p["stride"], k.CADENCE: p["cadence"], k.SPEED: p["speed"],
@@ -1405,7 +1434,7 @@ class WalkGenerator:
                        scc=c(self.ip_scap.coef).reshape(B * 2, 3, 4))
 
     def _pack_feet(self) -> None:
-        KF = 9  # the most keys of a foot angle (the forelimb's alpha)
+        KF = 10  # the most keys of a foot angle (the forelimb's alpha)
         fx = np.zeros((self.B, 2, 2, 2, KF))
         fc = np.zeros((self.B, 2, 2, 2, KF, 4))
         fk = np.zeros((2, 2), np.int64)

@@ -87,7 +87,7 @@ def bench_batch(n, repeat=3):
     dt = time.perf_counter() - t0
     print(f"    walk_batch end to end (checks, walk_params_batch, generator, poses): {dt:.3f} s, "
           f"{n / dt:,.0f} animal-cycles/s")
-    # Batch after batch into the same arrays (out=): no allocation or first touch of ~4 kB
+    # Batch after batch into the same arrays (out=): no allocation or first touch of ~2 kB
     # per animal and frame each time.
     prev = walk_batch(sks, fps=60)
     t_fresh, t_reuse, ev_fresh, ev_reuse = [], [], [], []

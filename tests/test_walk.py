@@ -213,9 +213,9 @@ def test_batch_input_errors_are_named():
         walk_batch([horse], fps=0)
     with pytest.raises(ZoomorphError, match="out of range"):
         walk_batch([horse]).motion(3)
-    # Too many frames: refused before anything is allocated (30 x 92,000 frames = 10.9 GB).
+    # Too many frames: refused before anything is allocated (60 x 92,000 frames = 11.9 GB).
     with pytest.raises(ZoomorphError, match=r"GB of motion .* lower fps or split the batch"):
-        walk_batch([horse] * 30, fps=80_000)
+        walk_batch([horse] * 60, fps=80_000)
     with pytest.raises(ZoomorphError, match="frames per cycle"):
         walk_batch([horse], fps=1e6)
 
@@ -238,8 +238,9 @@ def test_evaluate_into_reused_arrays_gives_the_same_poses(kernel):
     again = gen.evaluate(t2, out=old)
     assert again.positions is old.positions and again.q_local is old.q_local
     np.testing.assert_array_equal(again.times, t2[None].repeat(3, 0))
-    for name in ("positions", "q_world", "q_local", "t_local", "contacts", "targets", "reachable", "pivot"):
+    for name in ("positions", "q_world", "q_local", "t_local", "t_moving", "contacts", "targets", "reachable", "pivot"):
         np.testing.assert_array_equal(getattr(again, name), getattr(fresh, name), err_msg=name)
+    assert again.t_moving is old.t_moving
     with pytest.raises(ValueError, match=r"out.positions must be a \(3, 5, 34, 3\) float64"):
         gen.evaluate(t2[:5], out=fresh)
     with pytest.raises(ValueError, match="out.contacts must be"):
@@ -247,7 +248,9 @@ def test_evaluate_into_reused_arrays_gives_the_same_poses(kernel):
     with pytest.raises(ValueError, match="out.q_local must be a C-contiguous"):
         gen.evaluate(t2, out=replace(fresh, q_local=np.asfortranarray(fresh.q_local)))
     with pytest.raises(ValueError, match="out.q_local shares memory"):
-        gen.evaluate(t2, out=replace(fresh, q_local=fresh.q_world))
+        q = np.empty_like(fresh.q_local)
+        gen.evaluate(t2, out=replace(fresh, positions=q.reshape(-1)[:fresh.positions.size].reshape(fresh.positions.shape),
+                                     q_local=q))
     with pytest.raises(ValueError, match="must be a WalkResult"):
         gen.evaluate(t2, out=fresh.positions)
 
@@ -700,7 +703,7 @@ def test_seam_check_catches_a_duplicated_last_frame(motions):
     m = motions["horse"]
     pose = m.pose
     ext = {f: np.concatenate([getattr(pose, f), getattr(pose, f)[:1]]) for f in
-           ("rotations", "translations", "world_rotations", "contacts", "reachable", "targets", "pivot")}
+           ("rotations", "moving_translations", "contacts", "reachable", "targets", "pivot")}
     ext["positions"] = np.concatenate([pose.positions, pose.positions[:1] + m.stride_offset])
     ext["times"] = np.r_[pose.times, m.period]
     broken = replace(m, pose=replace(pose, **ext))

@@ -8,10 +8,12 @@ stride forward when travelling). It keeps its generator, so it can be evaluated 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from zoomorph._quat import quat_chain
 from zoomorph._quat import quat_from_matrix  # noqa: F401  (public here: zoomorph.motion.quat_from_matrix)
 from zoomorph.errors import ZoomorphError
 from zoomorph.skeleton.model import Skeleton
@@ -30,8 +32,11 @@ class Pose:
         times: ``(F,)`` seconds.
         positions: ``(F, J, 3)`` world positions of the rig joints.
         rotations: ``(F, J, 4)`` local rotations (x, y, z, w), relative to the parent joint.
-        translations: ``(F, J, 3)`` local translations (in the parent's frame).
-        world_rotations: ``(F, J, 4)``.
+        translations: ``(F, J, 3)`` local translations (in the parent's frame); built on first
+            use from ``rest_translations`` ``(J, 3)`` (the rest offsets, which every joint but
+            the root, sacrum and scapulae keeps) and ``moving_translations``
+            ``(F, 4, 3)`` (those four's, generator.MOVING_JOINTS).
+        world_rotations: ``(F, J, 4)``, from the local rotations on first use.
         contacts: ``(F, 4)`` bool, FEET order. reachable: ``(F, 4)`` bool.
         targets: ``(F, 4, 3)`` foot targets (world).
         pivot: ``(F, 4)`` int, the planted point of each foot: 0 the toe tip / fingertip,
@@ -41,12 +46,22 @@ class Pose:
     times: np.ndarray
     positions: np.ndarray
     rotations: np.ndarray
-    translations: np.ndarray
-    world_rotations: np.ndarray
+    rest_translations: np.ndarray
+    moving_translations: np.ndarray
     contacts: np.ndarray
     reachable: np.ndarray
     targets: np.ndarray
     pivot: np.ndarray
+
+    @cached_property
+    def translations(self) -> np.ndarray:
+        from zoomorph.gait.generator import assemble_translations
+
+        return assemble_translations(self.rest_translations, self.moving_translations)
+
+    @cached_property
+    def world_rotations(self) -> np.ndarray:
+        return quat_chain(self.rotations, JOINT_PARENTS)
 
     def __repr__(self) -> str:
         t = self.times
@@ -213,7 +228,7 @@ def pose_from_result(res, b: int = 0) -> Pose:
     """Pick animal ``b`` of a generator result as a :class:`Pose`."""
     return Pose(
         times=np.array(res.times[b]), positions=res.positions[b], rotations=res.q_local[b],
-        translations=res.t_local[b], world_rotations=res.q_world[b],
+        rest_translations=res.t_rest[b], moving_translations=res.t_moving[b],
         contacts=res.contacts[b], reachable=res.reachable[b], targets=res.targets[b], pivot=res.pivot[b],
     )
 

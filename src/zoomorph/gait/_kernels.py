@@ -91,6 +91,10 @@ LOCAL_IDENTITY = np.array([n == "root" or (n in _SHARE and (JOINT_PARENTS[JOINT[
 
 assert all(p < j for j, p in enumerate(JOINT_PARENTS)), "joints must come after their parents"
 assert all(SAME_WORLD[s] < 0 for s in SAME_WORLD if s >= 0), "a shared rotation's source is not shared itself"
+#: Slot of each joint in WalkResult.t_moving (generator.MOVING_JOINTS), -1 for the joints whose
+#: local translation is their rest offset (not written).
+MOVING = (JOINT["root"], JOINT["sacrum"], JOINT["scapula_end_l"], JOINT["scapula_end_r"])
+MOVE_SLOT = np.array([MOVING.index(j) if j in MOVING else -1 for j in range(len(JOINTS))], np.int64)
 #: Joint whose world rotation (and quaternion) each joint has: its own, or SAME_WORLD's.
 QSRC = np.array([s if s >= 0 else j for j, s in enumerate(SAME_WORLD)], np.int64)
 #: Frames per block of the pose kernel (its scratch: J x 16 x FB floats, 280 kB at 64).
@@ -880,11 +884,11 @@ def _quat_block(Rw, j, Q, n):
 
 
 @_jit
-def _rotations(b, f0, n, frames, P, Rw, Q, D, q_world, q_local, t_local):
+def _rotations(b, f0, n, frames, P, Rw, Q, D, q_local, t_moving):
     """Frames f0..f0+n-1 of animal b from the block's positions P, travel D and given rotations
     Rw (root, trunk, pelvis, neck, head, scapulae): the limb bones' world rotations, every
-    joint's world quaternion, and the local quaternions and translations (parent frames; the
-    translations from the travelled positions, as in the numpy generator)."""
+    joint's world quaternion (scratch), and the local quaternions and the translations of the
+    moving joints (parent frames; from the travelled positions, as in the numpy generator)."""
     for limb in range(2):
         idx = HIND_IDX if limb == 0 else FORE_IDX
         first = 0 if limb == 0 else 1  # the scapula's rotation is given
@@ -899,16 +903,13 @@ def _rotations(b, f0, n, frames, P, Rw, Q, D, q_world, q_local, t_local):
     for j in range(J):
         qj = QSRC[j]
         p_ = PARENTS[j]
-        for i in range(n):
-            f = f0 + i
-            q_world[b, f, j, 0], q_world[b, f, j, 1] = Q[qj, 0, i], Q[qj, 1, i]
-            q_world[b, f, j, 2], q_world[b, f, j, 3] = Q[qj, 2, i], Q[qj, 3, i]
+        m = MOVE_SLOT[j]
         if p_ < 0:
             for i in range(n):
                 f = f0 + i
                 q_local[b, f, j, 0], q_local[b, f, j, 1] = Q[qj, 0, i], Q[qj, 1, i]
                 q_local[b, f, j, 2], q_local[b, f, j, 3] = Q[qj, 2, i], Q[qj, 3, i]
-                t_local[b, f, j, 0], t_local[b, f, j, 1], t_local[b, f, j, 2] = P[j, 0, i], P[j, 1, i] + D[i], P[j, 2, i]
+                t_moving[b, f, m, 0], t_moving[b, f, m, 1], t_moving[b, f, m, 2] = P[j, 0, i], P[j, 1, i] + D[i], P[j, 2, i]
             continue
         qp = QSRC[p_]
         if LOCAL_IDENTITY[j]:
@@ -927,28 +928,30 @@ def _rotations(b, f0, n, frames, P, Rw, Q, D, q_world, q_local, t_local):
                 f = f0 + i
                 q_local[b, f, j, 0], q_local[b, f, j, 1] = sg * x, sg * y
                 q_local[b, f, j, 2], q_local[b, f, j, 3] = sg * z, sg * w
+        if m < 0:
+            continue
         rp = QSRC[p_]
         for i in range(n):
             vx, vy, vz = P[j, 0, i] - P[p_, 0, i], (P[j, 1, i] + D[i]) - (P[p_, 1, i] + D[i]), P[j, 2, i] - P[p_, 2, i]
             f = f0 + i
-            t_local[b, f, j, 0] = Rw[rp, 0, i] * vx + Rw[rp, 3, i] * vy + Rw[rp, 6, i] * vz
-            t_local[b, f, j, 1] = Rw[rp, 1, i] * vx + Rw[rp, 4, i] * vy + Rw[rp, 7, i] * vz
-            t_local[b, f, j, 2] = Rw[rp, 2, i] * vx + Rw[rp, 5, i] * vy + Rw[rp, 8, i] * vz
+            t_moving[b, f, m, 0] = Rw[rp, 0, i] * vx + Rw[rp, 3, i] * vy + Rw[rp, 6, i] * vz
+            t_moving[b, f, m, 1] = Rw[rp, 1, i] * vx + Rw[rp, 4, i] * vy + Rw[rp, 7, i] * vz
+            t_moving[b, f, m, 2] = Rw[rp, 2, i] * vx + Rw[rp, 5, i] * vy + Rw[rp, 8, i] * vz
 
 
 # =========================================================================== kernels
 def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
-             pos, q_local, q_world, t_local, contacts, targets, reachable, pivot):
+             pos, q_local, t_moving, contacts, targets, reachable, pivot):
     """Poses at times t (B, F): fills the output arrays (WalkResult's fields) in place."""
     for b in prange(t.shape[0]):
         _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
-                         pos, q_local, q_world, t_local, contacts, targets, reachable, pivot, np.empty((J, 3, FB)),
+                         pos, q_local, t_moving, contacts, targets, reachable, pivot, np.empty((J, 3, FB)),
                          np.empty((J, 9, FB)), np.empty((J, 4, FB)), np.empty(FB))
 
 
 @_jit
 def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
-                     pos, q_local, q_world, t_local, contacts, targets, reachable, pivot, P, Rw, Q, D):
+                     pos, q_local, t_moving, contacts, targets, reachable, pivot, P, Rw, Q, D):
     """Animal b's frames of :func:`_evaluate`, FB frames at a time: the body and the leg chains
     frame by frame (branchy, scalar), then the bone rotations, quaternions and local transforms
     of the block joint by joint, across its frames (:func:`_rotations`). P (J, 3, FB), Rw
@@ -959,7 +962,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                                             _borrowed(pole), _borrowed(offs), _borrowed(sc))
     bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
     fx, fc, fk, pos, targets = _borrowed(fx), _borrowed(fc), _borrowed(fk), _borrowed(pos), _borrowed(targets)
-    q_local, q_world, t_local = _borrowed(q_local), _borrowed(q_world), _borrowed(t_local)
+    q_local, t_moving = _borrowed(q_local), _borrowed(t_moving)
     P, Rw, Q, D = _borrowed(P), _borrowed(Rw), _borrowed(Q), _borrowed(D)
     F = t.shape[1]
     I3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
@@ -1023,7 +1026,7 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                             _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)
                         _putR(Rw, FORE_IDX[side, 0], i, R_scap)
                     reachable[b, f, foot] = ok
-        _rotations(b, f0, n, frames, P, Rw, Q, D, q_world, q_local, t_local)
+        _rotations(b, f0, n, frames, P, Rw, Q, D, q_local, t_moving)
 
 
 def _probe(sel, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, need, low):

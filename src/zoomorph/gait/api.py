@@ -24,10 +24,10 @@ _FIELDS = fields(WalkParams)
 # request is a typo (fps 6e5 for 60), not a sampling rate any capture system records.
 MAX_FRAMES_PER_CYCLE = 100_000
 # A batch's motion arrays may take at most this many bytes: per animal and frame its time and
-# phase, 34 joints' positions, world and local quaternions and translations (float64), and
-# per foot contact, target, reachable and pivot (WalkResult).
+# phase, 34 joints' positions and local quaternions, the 4 moving joints' local translations
+# (float64), and per foot contact, target, reachable and pivot (WalkResult).
 MAX_BATCH_BYTES = 8 * 1024**3
-BYTES_PER_POSE = 2 * 8 + 34 * (3 + 4 + 4 + 3) * 8 + 4 * (1 + 3 * 8 + 1 + 8)
+BYTES_PER_POSE = 2 * 8 + 34 * (3 + 4) * 8 + 4 * 3 * 8 + 4 * (1 + 3 * 8 + 1 + 8)
 
 
 def frame_times(period: float, fps: float) -> tuple[np.ndarray, float]:
@@ -267,7 +267,7 @@ def walk_batch(skeletons, params=None, *, speed: float | None = None, froude: fl
             frames F over its own period, so the arrays are rectangular ``(B, F, ...)``.
         travel: root moves forward (True) or the walks stay in place.
         out: an earlier Batch with as many animals and frames, whose arrays are written
-            over: generating batch after batch this way skips allocating ~4 kB per animal
+            over: generating batch after batch this way skips allocating ~2 kB per animal
             and frame each time (see :meth:`WalkGenerator.evaluate`). The earlier Batch then
             refuses :meth:`Batch.motion`, and Motions taken from it before (views) show the
             new poses: copy what you keep.

@@ -29,7 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
-from zoomorph._quat import quat_from_matrix
+from zoomorph._quat import quat_chain, quat_from_matrix
 from zoomorph.gait.ik import TwoBoneIK, circle_circle, two_bone_ik
 from zoomorph.gait.interp import PeriodicPchip, hermite
 from zoomorph.gait.params import ANGLE, NAME, WalkParams
@@ -641,21 +641,66 @@ def _convex(turns: np.ndarray, tol=math.radians(2.0)) -> np.ndarray:
 
 
 # =========================================================================== the generator
+#: The joints whose local translation (in the parent's frame) changes during a walk: the root
+#: travels, the sacrum bobs on it and the scapulae slide up and down on the trunk. Every other
+#: joint's is its rest offset from the parent (rigid bones; tested to 1e-15 m).
+MOVING_JOINTS = tuple(JOINT[n] for n in ("root", "sacrum", "scapula_end_l", "scapula_end_r"))
+
+
+def rest_translations(rest: np.ndarray) -> np.ndarray:
+    """Local translations of the rest pose ``(..., J, 3)`` from rest positions (parent frames are
+    world-aligned at rest): each joint's offset from its parent, a root's its position."""
+    par = np.array(JOINT_PARENTS)
+    return rest - np.where((par >= 0)[:, None], rest[..., np.maximum(par, 0), :], 0.0)
+
+
 @dataclass
 class WalkResult:
-    """Raw generator output for B animals and F frames (see :class:`zoomorph.motion.Motion`)."""
+    """Raw generator output for B animals and F frames (see :class:`zoomorph.motion.Motion`).
+
+    Only what changes is stored per frame: of the local translations those of MOVING_JOINTS
+    (the others are the rest offsets, ``t_rest``), and the world rotations are derived from
+    the local ones when asked for (``q_world``, :meth:`world_rotations`), which halves the
+    memory of a batch (about 2.1 kB per animal and frame instead of 3.9 kB)."""
 
     times: np.ndarray  # (B, F) seconds
     phase: np.ndarray  # (B, F)
     positions: np.ndarray  # (B, F, J, 3) world
-    q_world: np.ndarray  # (B, F, J, 4) world rotations, quaternions x y z w (w >= 0)
-    q_local: np.ndarray  # (B, F, J, 4) rotations in the parent frame
-    t_local: np.ndarray  # (B, F, J, 3) local translations (parent frame)
+    q_local: np.ndarray  # (B, F, J, 4) rotations in the parent frame, quaternions x y z w (w >= 0)
+    t_moving: np.ndarray  # (B, F, len(MOVING_JOINTS), 3) local translations of MOVING_JOINTS (parent frame)
+    t_rest: np.ndarray  # (B, J, 3) the other joints' local translations (rest offsets)
     contacts: np.ndarray  # (B, F, 4) bool, FEET order
     targets: np.ndarray  # (B, F, 4, 3) toe/fingertip targets (world)
     reachable: np.ndarray  # (B, F, 4) bool
     pivot: np.ndarray  # (B, F, 4) int: planted point, 0 toe tip / fingertip, 1 heel (plantigrade)
     keys: dict  # key phases and values, for plots and checks
+
+    def translations(self, b: int) -> np.ndarray:
+        """Animal b's local translations ``(F, J, 3)`` (parent frames)."""
+        return assemble_translations(self.t_rest[b], self.t_moving[b])
+
+    def world_rotations(self, b: int) -> np.ndarray:
+        """Animal b's world rotations ``(F, J, 4)``, quaternions x y z w (w >= 0)."""
+        return quat_chain(self.q_local[b], JOINT_PARENTS)
+
+    @property
+    def t_local(self) -> np.ndarray:
+        """``(B, F, J, 3)`` local translations of every joint (a new array each time)."""
+        return assemble_translations(self.t_rest[:, None], self.t_moving)
+
+    @property
+    def q_world(self) -> np.ndarray:
+        """``(B, F, J, 4)`` world rotations (a new array each time)."""
+        return quat_chain(self.q_local, JOINT_PARENTS)
+
+
+def assemble_translations(t_rest: np.ndarray, t_moving: np.ndarray) -> np.ndarray:
+    """Local translations ``(..., F, J, 3)`` from the rest offsets ``(..., J, 3)`` (or with a
+    frame axis of 1) and MOVING_JOINTS' per-frame ones ``(..., F, len(MOVING_JOINTS), 3)``."""
+    out = np.empty(t_moving.shape[:-2] + t_rest.shape[-2:])
+    out[...] = t_rest if t_rest.ndim == t_moving.ndim else np.expand_dims(t_rest, -3)
+    out[..., list(MOVING_JOINTS), :] = t_moving
+    return out
 
 
 #: Fractions of the swing at which the forelimb's digit lies straight on its metacarpal: as
@@ -1454,12 +1499,19 @@ class WalkGenerator:
         return np.where(np.isnan(w), rig.width_hind if limb == "hind" else rig.width_fore, w)
 
     # ------------------------------------------------------------------ evaluation
+    def _t_rest(self) -> np.ndarray:
+        """(B, J, 3) the rest offsets of WalkResult.t_rest (computed once; shared, read-only)."""
+        if getattr(self, "_t_rest_arr", None) is None:
+            self._t_rest_arr = rest_translations(self.rig.rest)
+            self._t_rest_arr.flags.writeable = False
+        return self._t_rest_arr
+
     def evaluate(self, times: np.ndarray, out: WalkResult | None = None) -> WalkResult:
         """Poses at ``times`` (B, F) or (F,) seconds (t = 0: left hind initial contact).
 
         out: a WalkResult of the same shapes (B, F) whose arrays are written over and
         returned (in a new WalkResult with these times), as numpy's ``out=``: generating many
-        batches in a row into the same arrays skips allocating and first touching ~4 kB per
+        batches in a row into the same arrays skips allocating and first touching ~2 kB per
         animal and frame each time (on this project's VM that is most of a fresh batch's
         evaluation). The arrays of ``out`` no longer hold their old poses."""
         p, rig = self.p, self.rig
@@ -1476,19 +1528,20 @@ class WalkGenerator:
             a = self.pk
             tt = np.ascontiguousarray(t, float)
             if out is None:
-                pos, t_local = np.empty((B, F, J, 3)), np.empty((B, F, J, 3))
-                q_local, q_world = np.empty((B, F, J, 4)), np.empty((B, F, J, 4))
+                pos, t_moving = np.empty((B, F, J, 3)), np.empty((B, F, len(MOVING_JOINTS), 3))
+                q_local = np.empty((B, F, J, 4))
                 contacts, reachable = np.empty((B, F, 4), bool), np.empty((B, F, 4), bool)
                 targets, pivots = np.empty((B, F, 4, 3)), np.empty((B, F, 4), np.int64)
             else:
-                pos, t_local, q_local, q_world = out.positions, out.t_local, out.q_local, out.q_world
+                pos, t_moving, q_local = out.positions, out.t_moving, out.q_local
                 contacts, reachable, targets, pivots = out.contacts, out.reachable, out.targets, out.pivot
             k = self._k
             (k.evaluate_parallel if B * F >= k.PARALLEL_WORK else k.evaluate)(tt, self.travel, a["rest"], a["frames"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"],
                              a["bx"], a["bc"], a["nx"], a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"],
-                             pos, q_local, q_world, t_local, contacts, targets, reachable, pivots)
-            return WalkResult(times=t, phase=u, positions=pos, q_world=q_world, q_local=q_local, t_local=t_local,
-                              contacts=contacts, targets=targets, reachable=reachable, pivot=pivots, keys=keys)
+                             pos, q_local, t_moving, contacts, targets, reachable, pivots)
+            return WalkResult(times=t, phase=u, positions=pos, q_local=q_local, t_moving=t_moving,
+                              t_rest=self._t_rest(), contacts=contacts, targets=targets, reachable=reachable,
+                              pivot=pivots, keys=keys)
         body = self._body(u)
         pos = np.zeros((B, F, J, 3))
         Rw = np.zeros((B, F, J, 3, 3))
@@ -1557,10 +1610,11 @@ class WalkGenerator:
         R_local = np.swapaxes(Rp, -1, -2) @ Rw
         ppos = pos[:, :, np.maximum(par, 0)]
         ppos[:, :, par < 0] = 0.0
-        t_local = np.einsum("...ji,...j->...i", Rp, pos - ppos)
-        res = WalkResult(times=t, phase=u, positions=pos, q_world=quat_from_matrix(Rw),
-                         q_local=quat_from_matrix(R_local), t_local=t_local,
-                         contacts=contacts, targets=targets, reachable=reachable, pivot=pivots, keys=keys)
+        mv = list(MOVING_JOINTS)
+        t_moving = np.ascontiguousarray(np.einsum("...ji,...j->...i", Rp[:, :, mv], pos[:, :, mv] - ppos[:, :, mv]))
+        res = WalkResult(times=t, phase=u, positions=pos, q_local=quat_from_matrix(R_local), t_moving=t_moving,
+                         t_rest=self._t_rest(), contacts=contacts, targets=targets, reachable=reachable,
+                         pivot=pivots, keys=keys)
         if out is None:
             return res
         for name in _OUT_ARRAYS:
@@ -1569,8 +1623,8 @@ class WalkGenerator:
 
 
 #: WalkResult's per-frame arrays (shape after (B, F), dtype) that ``evaluate(out=...)`` reuses.
-_OUT_ARRAYS = {"positions": ((J, 3), np.float64), "q_world": ((J, 4), np.float64), "q_local": ((J, 4), np.float64),
-               "t_local": ((J, 3), np.float64), "contacts": ((4,), np.bool_), "targets": ((4, 3), np.float64),
+_OUT_ARRAYS = {"positions": ((J, 3), np.float64), "q_local": ((J, 4), np.float64),
+               "t_moving": ((len(MOVING_JOINTS), 3), np.float64), "contacts": ((4,), np.bool_), "targets": ((4, 3), np.float64),
                "reachable": ((4,), np.bool_), "pivot": ((4,), np.int64)}
 
 

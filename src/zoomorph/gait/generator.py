@@ -1162,7 +1162,8 @@ class WalkGenerator:
                           np.where(pl2, p_m[:, None], b_m + 0.5 * fold),
                           np.where(pl2, p_l[:, None], b_l), a_c]
                 w_keys = [np.zeros(B), w_ff, w_ho, d, w_e, w_lift, w_m, w_l, w_reach]
-                a_nat = PeriodicPchip(_side_keys(w_keys, B), _side_keys(a_keys, B)).in_interval(w_n[:, None], 4)
+                a_nat = PeriodicPchip(_side_keys(w_keys, B), _side_keys(a_keys, B), kernels=self._k).in_interval(
+                    w_n[:, None], 4)
                 a_keys.insert(5, np.where(pl2, p_n[:, None], b_n + np.maximum(a_nat - b_n, 0.5 * fold)))
                 w_keys.insert(5, w_n)
             self.foot[limb] = dict(

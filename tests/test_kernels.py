@@ -100,6 +100,7 @@ def test_kernel_constants_are_the_generators():
                  "LOCK_ITERATIONS", "LOCK_TURN_RATIO", "SHOULDER_GUARD", "GUARD_ITERATIONS", "FLAT_AT", "HEEL_OFF_AT",
                  "PRE_LAND", "EDGE_PHASES"):
         assert getattr(kernels, name) == getattr(G, name), name
+    assert kernels.MOVING == G.MOVING_JOINTS
     np.testing.assert_array_equal(kernels.HIND_IDX, G._HIND_IDX)
     np.testing.assert_array_equal(kernels.FORE_IDX, G._FORE_IDX)
 

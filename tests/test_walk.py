@@ -409,12 +409,7 @@ def test_random_animals_and_parameters_walk_cleanly(seed, temp, speed_factor, du
                  id="shoulder-passes-straight-in-swing"),
 ])
 def test_found_swing_hyperextensions_walk_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
-    _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll)
-    sk = _space().sample(seed, temperature=temp)
-    base = walk_params(sk)[0]
-    m = zm.walk(sk, speed=base.speed * speed_factor, duty_factor=duty, alpha_lifted=math.radians(lift), r1=r1,
-                pelvis_roll=math.radians(roll), fps=40).resampled(960)
-    P = m.positions
+    P = _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll).resampled(960).positions
     for s in "lr":
         a, b, e = (P[:, JOINT[f"{j}_{s}"]] - P[:, JOINT[f"{i}_{s}"]]
                    for i, j in (("scapula_end", "shoulder"), ("shoulder", "elbow"), ("elbow", "wrist")))
@@ -458,6 +453,7 @@ def _walks_cleanly(seed, temp, speed_factor, duty, lift, r1, roll):
     assert max(_carpus_steps_in_stance(m.resampled(480))) < 4.0, sk.name
     # nor does any joint jump anywhere in the cycle
     assert not _joint_jumps(m), (sk.name, _joint_jumps(m))
+    return m
 
 
 # Corners hypothesis found (duty 0.75, toe barely lifted): the lowering loop stopped while a

@@ -213,32 +213,23 @@ class Rig:
         ue = ue / np.maximum(np.sqrt(np.einsum("bsi,bsi->bs", ue, ue)), 1e-12)[..., None]
         pole = (j - r) - np.einsum("bsi,bsi->bs", j - r, ue)[..., None] * ue  # (B, 4, 3): knee l, r, elbow l, r
 
-        def turn(a, b):
-            return sagittal_turn(v[:, _SEG[a]], v[:, _SEG[b]])
-
-        rest_bend = np.stack([turn("hip_knee", "knee_ankle"), turn("knee_ankle", "ankle_mtp"),
-                              turn("scap_shoulder", "shoulder_elbow"), turn("shoulder_elbow", "elbow_wrist")], -1)
+        # The rest bends of knee, ankle, shoulder and elbow, and the wrist's turn, in one call.
+        turns = sagittal_turn(v[:, _TURN_A], v[:, _TURN_B])  # (B, 5)
+        rest_bend = turns[:, :4]
         bend = np.sign(rest_bend)
         bend = np.where(bend == 0, np.array([-1.0, 1.0, -1.0, 1.0]), bend)
-        posture = np.array([("unguligrade", "digitigrade", "plantigrade").index(s.foot_posture) for s in skeletons])
-        L = n[:, [_SEG[k] for k in _LEN]]  # (B, 9)
-
-        def lat(name):
-            return u[:, [_SEG[name], _SEG[name + "_r"]], 0]
-
-        def col(name):
-            return n[:, _SEG[name]]
-
+        posture = np.array([_POSTURES.index(s.foot_posture) for s in skeletons])
+        L = n[:, _LEN_IDX]  # (B, 9)
+        lat = u[:, _LAT_IDX, 0]  # (B, 4 x 2): toe, metatarsus, finger, metacarpal; left, right
+        tri = n[:, _TRI_IDX]  # (B, 4): hip-ankle, ankle-toe, scapula_end-wrist, wrist-fingertip
+        ang = below[:, _BELOW_IDX]  # (B, 5)
         return cls(
             rest=rest, lengths_hind=L[:, :4], lengths_fore=L[:, 4:],
-            lat_toe=lat("mtp_toe"), lat_meta=lat("ankle_mtp"), lat_finger=lat("mcp_tip"), lat_metacarpal=lat("wrist_mcp"),
+            lat_toe=lat[:, 0:2], lat_meta=lat[:, 2:4], lat_finger=lat[:, 4:6], lat_metacarpal=lat[:, 6:8],
             pole_knee=pole[:, :2], pole_elbow=pole[:, 2:],
-            alpha_hind=below[:, _SEG["mtp_toe"]], beta_hind=below[:, _SEG["ankle_mtp"]],
-            alpha_fore=below[:, _SEG["mcp_tip"]], beta_fore=below[:, _SEG["wrist_mcp"]],
-            swing_rest=below[:, _SEG["scap_wrist"]],
-            tri_hind=np.stack([col("hip_ankle"), col("ankle_toe")], -1),
-            tri_fore=np.stack([col("scap_wrist"), col("wrist_tip")], -1),
-            bend_sign=bend, rest_bend=rest_bend, rest_wrist=turn("elbow_wrist", "wrist_mcp"),
+            alpha_hind=ang[:, 0], beta_hind=ang[:, 1], alpha_fore=ang[:, 2], beta_fore=ang[:, 3],
+            swing_rest=ang[:, 4], tri_hind=tri[:, :2], tri_fore=tri[:, 2:],
+            bend_sign=bend, rest_bend=rest_bend, rest_wrist=turns[:, 4],
             hip_height=rest[:, JOINT["hip_l"], 2], shoulder_y=rest[:, JOINT["shoulder_l"], 1],
             width_hind=np.abs(rest[:, JOINT["toe_tip_l"], 0]), width_fore=np.abs(rest[:, JOINT["fingertip_l"], 0]),
             posture=posture,
@@ -263,6 +254,20 @@ _SEG_A = np.array([p[0] for p in _pairs])
 _SEG_B = np.array([p[1] for p in _pairs])
 _LEN = ("hip_knee", "knee_ankle", "ankle_mtp", "mtp_toe", "scap_shoulder", "shoulder_elbow", "elbow_wrist",
         "wrist_mcp", "mcp_tip")
+_LEN_IDX = np.array([_SEG[k] for k in _LEN])
+_LAT_IDX = np.array([_SEG[n + sfx] for n in ("mtp_toe", "ankle_mtp", "mcp_tip", "wrist_mcp") for sfx in ("", "_r")])
+_TRI_IDX = np.array([_SEG[n] for n in ("hip_ankle", "ankle_toe", "scap_wrist", "wrist_tip")])
+_BELOW_IDX = np.array([_SEG[n] for n in ("mtp_toe", "ankle_mtp", "mcp_tip", "wrist_mcp", "scap_wrist")])
+_TURN_A, _TURN_B = (np.array([_SEG[p[i]] for p in (("hip_knee", "knee_ankle"), ("knee_ankle", "ankle_mtp"),
+                                                   ("scap_shoulder", "shoulder_elbow"), ("shoulder_elbow", "elbow_wrist"),
+                                                   ("elbow_wrist", "wrist_mcp"))]) for i in (0, 1))
+_EXT_A = np.array([JOINT["hip_l"], JOINT["shoulder_l"]])
+_EXT_B = np.array([JOINT["ankle_l"], JOINT["wrist_l"]])
+_OFF_NAMES = ("hip", "scap", "scap_vec", "heel_hind", "heel_fore")
+_OFF_A, _OFF_B = (np.array([JOINT[f"{p[i]}_{sd}" if p[i] not in ("sacrum", "spine") else p[i]]
+                            for p in (("sacrum", "hip"), ("spine", "scapula_end"), ("scapula_end", "shoulder"),
+                                      ("toe_tip", "ankle"), ("fingertip", "wrist")) for sd in SIDES]) for i in (0, 1))
+_POSTURES = ("unguligrade", "digitigrade", "plantigrade")
 _POLE = np.array([[JOINT[f"{a}_{s}"] for a in trio] for trio in (("hip", "knee", "ankle"), ("shoulder", "elbow", "wrist"))
                   for s in SIDES])  # (4, 3): knee l, r, elbow l, r
 
@@ -803,19 +808,13 @@ class WalkGenerator:
         self.sign = np.array([-1.0, 1.0])  # x sign of the left / right foot
         self.width = {"hind": self._width("hind"), "fore": self._width("fore")}
         # Rest offsets used every frame (B, ..., 3).
-        J_ = JOINT
-        self.off = {
-            "hip": rest[:, [J_["hip_l"], J_["hip_r"]]] - rest[:, None, J_["sacrum"]],
-            "scap": rest[:, [J_["scapula_end_l"], J_["scapula_end_r"]]] - rest[:, None, J_["spine"]],
-            "scap_vec": rest[:, [J_["shoulder_l"], J_["shoulder_r"]]] - rest[:, [J_["scapula_end_l"], J_["scapula_end_r"]]],
-            # heel point (on the ground below the ankle / wrist) relative to the toe tip, flat foot
-            "heel_hind": np.stack([rest[:, [J_["ankle_l"], J_["ankle_r"]], 0] - rest[:, [J_["toe_tip_l"], J_["toe_tip_r"]], 0],
-                                   rest[:, [J_["ankle_l"], J_["ankle_r"]], 1] - rest[:, [J_["toe_tip_l"], J_["toe_tip_r"]], 1],
-                                   np.zeros((self.B, 2))], -1),
-            "heel_fore": np.stack([rest[:, [J_["wrist_l"], J_["wrist_r"]], 0] - rest[:, [J_["fingertip_l"], J_["fingertip_r"]], 0],
-                                   rest[:, [J_["wrist_l"], J_["wrist_r"]], 1] - rest[:, [J_["fingertip_l"], J_["fingertip_r"]], 1],
-                                   np.zeros((self.B, 2))], -1),
-        }
+        # (B, 5, S, 3) in one gather: hip from sacrum, scapula_end from spine, shoulder from
+        # scapula_end, and the heel point (on the ground below the ankle / wrist) relative to the
+        # toe tip / fingertip with the foot flat (the kernels' ``offs``, as views).
+        offs = (rest[:, _OFF_B] - rest[:, _OFF_A]).reshape(self.B, 5, 2, 3)
+        offs[:, 3:, :, 2] = 0.0
+        self._offs = offs
+        self.off = {name: offs[:, i] for i, name in enumerate(_OFF_NAMES)}
         self.reach_limit = self._reach_limit()  # (B, 2) hind, fore
         self.soft = self._soft_width()  # (B, 2) hind, fore
         self._beta = {}  # limb -> (B, S, 2) beta at contact / release (kept across subset rebuilds)
@@ -1404,29 +1403,30 @@ class WalkGenerator:
         low[active] = lowest[active].min(-1)
         return out[0], out[1], low, past
 
+    def _leg_extension(self) -> tuple[np.ndarray, np.ndarray]:
+        """(B, 2) each, hind and fore: the leg's full length (femur + tibia, humerus + radius)
+        and its rest extension (|hip - ankle|, |shoulder - wrist|), computed once."""
+        if getattr(self, "_ext", None) is None:
+            rig, rest = self.rig, self.rig.rest
+            L = np.stack([rig.lengths_hind[:, 0] + rig.lengths_hind[:, 1], rig.lengths_fore[:, 1] + rig.lengths_fore[:, 2]],
+                         -1)
+            rest_d = np.linalg.norm(rest[:, _EXT_B] - rest[:, _EXT_A], axis=-1)
+            self._ext = L, rest_d
+        return self._ext
+
     def _soft_width(self) -> np.ndarray:
         """(B, 2) widths (m) of the soft reach zone of the hind and fore leg at mid-stance:
         SOFT_REACH of the leg's length, at most the room between its rest extension and the
         reach margin (an elephant's nearly straight leg gets almost none)."""
-        rig, rest = self.rig, self.rig.rest
-        out = []
-        for L, a, b in ((rig.lengths_hind[:, 0] + rig.lengths_hind[:, 1], "hip_l", "ankle_l"),
-                        (rig.lengths_fore[:, 1] + rig.lengths_fore[:, 2], "shoulder_l", "wrist_l")):
-            rest_d = np.linalg.norm(rest[:, JOINT[b]] - rest[:, JOINT[a]], axis=-1)
-            out.append(np.clip(REACH * L - rest_d, 0.0, SOFT_REACH * L))
-        return np.stack(out, -1)
+        L, rest_d = self._leg_extension()
+        return np.clip(REACH * L - rest_d, 0.0, SOFT_REACH * L)
 
     def _reach_limit(self) -> np.ndarray:
         """(B, 2) how far (m) hip -> ankle (hind) and shoulder -> wrist (fore) may stretch at the
         keys and probe phases: a margin below full reach covers frames between probe phases; a
         leg that is nearly straight at rest (elephants) keeps its rest extension as its limit."""
-        rig, rest = self.rig, self.rig.rest
-        out = []
-        for L, a, b in ((rig.lengths_hind[:, 0] + rig.lengths_hind[:, 1], "hip_l", "ankle_l"),
-                        (rig.lengths_fore[:, 1] + rig.lengths_fore[:, 2], "shoulder_l", "wrist_l")):
-            rest_d = np.linalg.norm(rest[:, JOINT[b]] - rest[:, JOINT[a]], axis=-1)
-            out.append(np.maximum((REACH - 5e-3) * L, np.minimum(rest_d * 1.001, (REACH - 1e-3) * L)))
-        return np.stack(out, -1)
+        L, rest_d = self._leg_extension()
+        return np.maximum((REACH - 5e-3) * L, np.minimum(rest_d * 1.001, (REACH - 1e-3) * L))
 
     # ------------------------------------------------------------------ kernel data
     def _pack_static(self) -> None:
@@ -1445,10 +1445,12 @@ class WalkGenerator:
         L = np.zeros((B, 2, 5))
         L[:, 0, :4] = rig.lengths_hind
         L[:, 1] = rig.lengths_fore
-        lat = np.stack([np.stack([rig.lat_toe, rig.lat_meta], -1), np.stack([rig.lat_finger, rig.lat_metacarpal], -1)], 1)
-        pole = np.stack([rig.pole_knee, rig.pole_elbow], 1)
-        offs = np.stack([self.off["hip"], self.off["scap"], self.off["scap_vec"], self.off["heel_hind"],
-                         self.off["heel_fore"]], 1)
+        lat = np.empty((B, 2, 2, 2))  # (B, limb, side, (toe, metatarsus) / (finger, metacarpal))
+        lat[:, 0, :, 0], lat[:, 0, :, 1] = rig.lat_toe, rig.lat_meta
+        lat[:, 1, :, 0], lat[:, 1, :, 1] = rig.lat_finger, rig.lat_metacarpal
+        pole = np.empty((B, 2, 2, 3))
+        pole[:, 0], pole[:, 1] = rig.pole_knee, rig.pole_elbow
+        offs = self._offs
         sc = np.zeros((B, k.NSC))
         cols = {
             k.SWING_REST: rig.swing_rest, k.SR_COS: np.cos(rig.swing_rest), k.SR_SIN: np.sin(rig.swing_rest),
@@ -1467,10 +1469,8 @@ class WalkGenerator:
         for i in range(4):
             cols[k.RB0 + i] = rig.rest_bend[:, i]
             cols[k.BS0 + i] = rig.bend_sign[:, i]
-        for c, v in cols.items():
-            sc[:, c] = v
-        c = np.ascontiguousarray
-        self.pk = dict(rest=rest, frames=frames, L=L, lat=c(lat, float), pole=c(pole, float), offs=c(offs, float), sc=sc)
+        sc[:, list(cols)] = np.stack(list(cols.values()), -1)
+        self.pk = dict(rest=rest, frames=frames, L=L, lat=lat, pole=pole, offs=offs, sc=sc)
 
     def _pack_body(self) -> None:
         # Rows of knots and cubics for the kernels (layout: gait/_kernels.py).

@@ -143,7 +143,8 @@ def _mv(R: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+    # np.linalg.norm's own arithmetic (the square root of the summed squares), without its overhead
+    return v / np.maximum(np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True)), 1e-12)
 
 
 def unwrap_bend(turn: np.ndarray, rest: np.ndarray) -> np.ndarray:
@@ -310,7 +311,9 @@ def _bob_keys(c_a, c_b, d, up, down):
     keys[0, ..., 0], keys[0, ..., 1], keys[0, ..., 2], keys[0, ..., 3] = ua, da, ub, db
     keys[1, ..., 0], keys[1, ..., 2], keys[1, ..., 1], keys[1, ..., 3] = up, up, down, down
     keys[2] = (1.0, 0.0, -1.0, 0.0)
-    x, v, roll = np.take_along_axis(keys, np.argsort(keys[0], -1)[None], -1)
+    o = np.argsort(keys[0], -1)  # (..., 4)
+    rows = np.indices(o.shape, sparse=True)[:-1]
+    x, v, roll = keys[(slice(None),) + tuple(rows) + (o,)]
     return x, v, roll
 
 
@@ -1469,7 +1472,7 @@ class WalkGenerator:
         for i in range(4):
             cols[k.RB0 + i] = rig.rest_bend[:, i]
             cols[k.BS0 + i] = rig.bend_sign[:, i]
-        sc[:, list(cols)] = np.stack(list(cols.values()), -1)
+        sc[:, list(cols)] = np.array(list(cols.values())).T
         self.pk = dict(rest=rest, frames=frames, L=L, lat=lat, pole=pole, offs=offs, sc=sc)
 
     def _pack_body(self) -> None:

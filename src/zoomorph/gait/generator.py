@@ -963,10 +963,13 @@ class WalkGenerator:
         self.kn = (xn, vn)
         # Scapula (FACTS.md): up at contact + 0.6 duty, held to contact + duty - 0.05, down at contact.
         c = self.phase["fore"]  # (B, S)
-        x = np.stack([np.mod(c, 1.0), np.mod(c + 0.6 * d[:, None], 1.0), np.mod(c + d[:, None] - 0.05, 1.0)], -1)
-        v = np.broadcast_to(np.stack([p["scapula_down"], p["scapula_up"], p["scapula_up"]], -1)[:, None], x.shape)
+        B = self.B
+        x, v = np.empty((B, 2, 3)), np.empty((B, 2, 3))
+        x[..., 0], x[..., 1], x[..., 2] = np.mod(c, 1.0), np.mod(c + 0.6 * d[:, None], 1.0), np.mod(c + d[:, None] - 0.05, 1.0)
+        v[..., 0], v[..., 1], v[..., 2] = p["scapula_down"][:, None], p["scapula_up"][:, None], p["scapula_up"][:, None]
         o = np.argsort(x, -1)
-        self.ks = (np.take_along_axis(x, o, -1), np.take_along_axis(v, o, -1))  # (B, S, 3)
+        rows = np.arange(B)[:, None, None], np.arange(2)[None, :, None]
+        self.ks = (x[rows + (o,)], v[rows + (o,)])  # (B, S, 3), sorted by knot
         # Interpolants built once per key set (slopes and cubic coefficients precomputed).
         self.ip_body = PeriodicPchip(*self.kp, kernels=self._k)
         self.ip_neck = PeriodicPchip(*self.kn, kernels=self._k)

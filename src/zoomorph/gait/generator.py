@@ -282,14 +282,17 @@ def half_cycle_apart(p: dict[str, np.ndarray]) -> np.ndarray:
             & (p["phase_fore_r"] == np.mod(p["phase_fore_l"] + 0.5, 1.0)))
 
 
+#: The numeric WalkParams fields, in order (stack_params).
+_PARAM_NAMES = tuple(f.name for f in fields(WalkParams) if f.metadata["kind"] != NAME)
+
+
 def stack_params(params: Sequence[WalkParams]) -> dict[str, np.ndarray]:
     """Walk parameters as ``(B,)`` arrays (None widths become NaN: from the rig)."""
-    names = [f.name for f in fields(WalkParams) if f.metadata["kind"] != NAME]
+    names = _PARAM_NAMES
     rows = list(map(attrgetter(*names), params))  # one C-level call per animal
-    # None (widths from the rig) becomes NaN through an object array.
-    table = np.array(rows, dtype=object if any(None in r for r in rows) else float).reshape(len(rows), len(names))
-    table = np.where(np.equal(table, None), np.nan, table).astype(float) if table.dtype == object else table
-    out: dict[str, np.ndarray] = {n: np.ascontiguousarray(table[:, i]) for i, n in enumerate(names)}
+    # None (widths from the rig) becomes NaN: numpy's float conversion of None.
+    table = np.array(rows, dtype=float).reshape(len(rows), len(names)).T.copy()  # (fields, B): contiguous rows
+    out: dict[str, np.ndarray] = dict(zip(names, table))
     out["cadence"] = np.sqrt(out["walk_ratio"] * out["speed"])
     out["stride"] = out["speed"] / out["cadence"]
     return out
@@ -1156,7 +1159,7 @@ class WalkGenerator:
                 a_rest_lift = a_l + p["wrist_flex"]
                 if pl.any():
                     plain = PeriodicPchip(np.stack(w_keys + [w_reach], -1),
-                                          np.stack(a_keys[:4] + [a_rest_lift, a_c], -1))
+                                          np.stack(a_keys[:4] + [a_rest_lift, a_c], -1), kernels=self._k)
                     p_e, p_n = plain.in_interval(w_e, 3), plain.in_interval(w_n, 3)
                     p_m, p_l = plain.in_interval(w_m, 4), plain.in_interval(w_l, 4)
                 else:

@@ -246,3 +246,40 @@ def test_studio_motions_say_how_the_body_was_carried(tmp_path):
     assert ref.notes and any("pelvis carried" in n for n in ref.notes)
     assert s.motion.notes == ref.notes
     assert dz.Session("horse", designs=tmp_path).motion.notes == zm.walk(zm.animal("horse")).notes
+
+
+def test_a_paused_tab_sends_its_pose_again_for_seconds_after_a_mesh_rebuild(monkeypatch):
+    """The page can rebuild a skinned mesh after the poses were applied (later still on a
+    loaded machine), and a rebuilt mesh starts at the rest pose: a paused tab sends every
+    bone's pose again every RESEND_EVERY seconds for RESEND_FOR seconds (one resend half a
+    second on left the animal in its rest pose in a CI run), and not after that."""
+    pytest.importorskip("viser")
+    from zoomorph.studio import app
+
+    clock = [100.0]
+    monkeypatch.setattr(app.time, "monotonic", lambda: clock[0])
+    tab = object.__new__(app.Tab)
+    sent = []
+    tab._closed, tab.playing = False, False
+    tab._pose_now = lambda resend=False: sent.append((clock[0], resend))
+    # what _rebuild_mesh schedules after its own send
+    tab._resend_at, tab._resend_until = clock[0] + app.RESEND_EVERY, clock[0] + app.RESEND_FOR
+    while clock[0] < 100.0 + 2 * app.RESEND_FOR:
+        clock[0] += app.TICK_S
+        tab.tick(app.TICK_S)
+    times = [t - 100.0 for t, resend in sent if resend]
+    assert len(times) >= app.RESEND_FOR / app.RESEND_EVERY - 1
+    assert times[0] == pytest.approx(app.RESEND_EVERY, abs=app.TICK_S)
+    assert max(times) <= app.RESEND_FOR + app.TICK_S
+    assert np.all(np.diff(times) >= app.RESEND_EVERY - 1e-9)
+    assert tab._resend_at == 0.0  # done: nothing more is due
+    # Playing, every frame poses the mesh anyway: no resend on top.
+    sent.clear()
+    tab.playing, tab.rate, tab.t = True, 1.0, 0.0
+    tab._scrub_sent, tab._phase = clock[0], 0.0
+    tab.scrub = type("S", (), {"value": 0.0})()
+    tab._resend_at, tab._resend_until = clock[0] + app.RESEND_EVERY, clock[0] + app.RESEND_FOR
+    for _ in range(30):
+        clock[0] += app.TICK_S
+        tab.tick(app.TICK_S)
+    assert sent and not any(resend for _, resend in sent)

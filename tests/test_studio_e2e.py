@@ -110,6 +110,11 @@ def _dump_on_failure(request, artifacts_dir):
     errors = [e for p in _PAGES for e in getattr(p, "zm_errors", []) if "ResizeObserver loop" not in e]
     if rep is not None and rep.passed and errors:
         print(_diagnostics(), file=sys.stderr)
+        for p in _PAGES:
+            try:
+                p.context.close()
+            except Exception:
+                pass
         _PAGES.clear()
         pytest.fail(f"uncaught errors in the studio page: {errors}")
     if rep is not None and rep.failed:
@@ -119,6 +124,14 @@ def _dump_on_failure(request, artifacts_dir):
             except Exception:
                 pass
         print(_diagnostics(), file=sys.stderr)
+    # Close what the test left open (a failed check skips its own close): a page left
+    # behind keeps rendering with software WebGL, and on a 2-core machine that starved the
+    # next tests until one timed out opening its page.
+    for p in _PAGES:
+        try:
+            p.context.close()
+        except Exception:
+            pass
     _PAGES.clear()
 
 
@@ -329,10 +342,17 @@ def test_a_size_edit_while_paused_keeps_the_pose(browser, server, artifacts_dir)
     w0 = _slider_value(page, "knee width")
     _set_slider(page, "knee width", w0 * 1.6)
     assert _wait_value(page, "knee width", w0 * 1.6) == pytest.approx(w0 * 1.6, abs=1e-3)
-    time.sleep(3.0)
-    after = _view_pixels(page, artifacts_dir / "studio_size_after.png")
-    assert (np.abs(after - before).sum(-1) > 40).mean() > 0.001, "the thicker knees did not show"
-    overlap = _overlap(_bones(after), _bones(before))
+    # The page rebuilds the mesh when it gets to it (seconds later on a loaded machine) and
+    # the server sends the pose again for RESEND_FOR seconds: look until both show, or 12 s.
+    t0 = time.time()
+    while True:
+        time.sleep(1.0)
+        after = _view_pixels(page, artifacts_dir / "studio_size_after.png")
+        shown = (np.abs(after - before).sum(-1) > 40).mean()
+        overlap = _overlap(_bones(after), _bones(before))
+        if (shown > 0.001 and overlap > 0.8) or time.time() - t0 > 12.0:
+            break
+    assert shown > 0.001, "the thicker knees did not show"
     assert overlap > 0.8, f"the animal moved out of its pose (bone pixels overlap {overlap:.2f})"
     page.context.close()
 

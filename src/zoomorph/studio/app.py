@@ -31,6 +31,10 @@ from zoomorph.studio.figures import figure_rgb, footfall_figure, joint_curves_fi
 from zoomorph.studio.geometry import human_mesh, skinned_mesh, wxyz_from_xyzw
 
 TICK_S = 1.0 / 30.0
+#: After the mesh is rebuilt, every bone's pose is sent again every RESEND_EVERY seconds for
+#: RESEND_FOR seconds: a paused page that rebuilds its mesh late still ends in the pose.
+RESEND_EVERY = 0.5
+RESEND_FOR = 6.0
 BONE_COLOR = (222, 214, 196)
 HUMAN_COLOR = (150, 160, 172)
 CONTACT_COLORS = {"hind_l": (47, 109, 179), "hind_r": (127, 168, 217), "fore_l": (192, 83, 43), "fore_r": (229, 151, 111)}
@@ -83,6 +87,7 @@ class Tab:
         self._closed = False
         self.mesh = None
         self._resend_at = 0.0  # monotonic time to send every bone's pose again (0: none due)
+        self._resend_until = 0.0  # ... and again every RESEND_EVERY seconds until then
         self._build_scene()
         self._build_gui()
         self._rebuild_mesh()
@@ -140,9 +145,12 @@ class Tab:
         self._human_y = back - 0.45 - 0.15 * l  # behind the tail: seen in side views
         self.human.position = (0.0, self._human_y, 0.0)
         self._pose_now(resend=True)
-        # The page may rebuild the mesh a frame after it applied the poses (React commits
-        # later): send them once more when it has (matters while paused).
-        self._resend_at = time.monotonic() + 0.5
+        # The page may rebuild the mesh after it applied the poses (React commits later; on a
+        # loaded machine more than a second later, when a single resend half a second on left
+        # a paused animal in its rest pose): send them again, every RESEND_EVERY seconds for
+        # RESEND_FOR seconds (matters while paused; playing, every frame sends every bone).
+        now = time.monotonic()
+        self._resend_at, self._resend_until = now + RESEND_EVERY, now + RESEND_FOR
 
     def _pose_now(self, resend: bool = False) -> None:
         """Pose the mesh for the current time (also when paused).
@@ -198,8 +206,9 @@ class Tab:
     def tick(self, dt: float) -> None:
         if self._closed:
             return
-        if self._resend_at and time.monotonic() >= self._resend_at:
-            self._resend_at = 0.0
+        now = time.monotonic()
+        if self._resend_at and now >= self._resend_at:
+            self._resend_at = now + RESEND_EVERY if now + RESEND_EVERY <= self._resend_until else 0.0
             if not self.playing:  # playing, the next frame sends every bone anyway
                 self._pose_now(resend=True)
         if self.playing:

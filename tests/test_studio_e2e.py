@@ -135,8 +135,10 @@ def _dump_on_failure(request, artifacts_dir):
     _PAGES.clear()
 
 
-def _open(browser, server):
-    ctx = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+def _open(browser, server, viewport=None, scale=1.0):
+    """A new tab on the studio, in its own browser context. viewport, scale: a smaller page or
+    fewer device pixels per CSS pixel (less for software WebGL to draw: the two-tab test)."""
+    ctx = browser.new_context(viewport=viewport or VIEWPORT, device_scale_factor=scale, accept_downloads=True)
     page = ctx.new_page()
     page.zm_console = []
     page.on("console", lambda m: page.zm_console.append(f"{time.strftime('%H:%M:%S')} {m.type}: {m.text[:300]}"))
@@ -155,7 +157,9 @@ def _open(browser, server):
     notice = page.locator("#webgl-software-rendering button.mantine-Notification-closeButton")
     try:
         notice.wait_for(timeout=5000)
-        notice.click()
+        # A DOM click, not a pointer one: a pointer click waits for the page's animation
+        # frames to settle, which with software WebGL took 6-24 s per tab (2026-12-21).
+        notice.dispatch_event("click")
     except Exception:  # no notice (hardware WebGL)
         pass
     return page
@@ -191,8 +195,8 @@ def _set_slider(page, label: str, value: float, tries: int = 3, accepted: bool =
             # fill focuses the box itself; a click first is a pointer event, which in the
             # tab opened first of two never completed here (2026-12-18, Chromium 156.0.8078.149,
             # old code too), while focus, fill and keys did.
-            box.fill(f"{value:.4f}", timeout=10_000)
-            box.press("Enter", timeout=10_000)
+            box.fill(f"{value:.4f}", timeout=20_000)
+            box.press("Enter", timeout=20_000)
         except PlaywrightError:
             if attempt == tries - 1:
                 raise
@@ -469,8 +473,12 @@ def test_export_glb_passes_the_validator(browser, server, artifacts_dir):
 
 
 def test_two_tabs_are_independent(browser, server, artifacts_dir):
-    one = _open(browser, server)
-    two = _open(browser, server)
+    # Two tabs draw with software WebGL at once (one GPU process for both): small pages at
+    # half the device pixels, else on a loaded 2-core machine a key press into the first tab
+    # timed out three times in a row (CI, 2026-12-19 and 2026-12-21).
+    small = {"width": 1000, "height": 700}
+    one = _open(browser, server, viewport=small, scale=0.5)
+    two = _open(browser, server, viewport=small, scale=0.5)
     z1 = _slider_value(one, "hip z")
     _pick(two, "library animal", "dog")
     two.get_by_text("library: dog", exact=False).first.wait_for(timeout=20_000)

@@ -5,7 +5,9 @@
 1. one animal (horse), one 60 fps cycle, from skeleton to Motion (keys, heuristics, IK,
    rotations, quaternions), with the compiled kernels and with the numpy reference;
 2. a batch of random plausible animals in one generator (animal-cycles per second), split into
-   building the keys and evaluating the poses; the first batch of a process also pays for the
+   building the keys and evaluating the poses, at the median cycle's 60 fps frame count and at
+   the odd and even counts next to it (an even count evaluates half the frames of a
+   mirror-symmetric walk and mirrors them); the first batch of a process also pays for the
    first touch of its output memory (large on a VM), so the figure is the median of repeats;
    the walk parameters (walk_params per animal) are computed before and timed apart;
 3. pose evaluations per second of a built generator (frames per second of output);
@@ -57,24 +59,35 @@ def bench_batch(n, repeat=3):
     t0 = time.perf_counter()
     ps = [walk_params(s)[0] for s in sks]
     t_params = time.perf_counter() - t0
-    builds, evals, totals = [], [], []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        gen = WalkGenerator(sks, ps)
-        t1 = time.perf_counter()
-        periods = 1.0 / gen.p["cadence"]
-        F = max(2, int(round(60 * float(np.median(periods)))))
-        gen.evaluate(periods[:, None] * (np.arange(F)[None, :] / F))
-        t2 = time.perf_counter()
-        builds.append(t1 - t0)
-        evals.append(t2 - t1)
-        totals.append(t2 - t0)
+
+    def run(frames=None):
+        builds, evals, totals = [], [], []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            gen = WalkGenerator(sks, ps)
+            t1 = time.perf_counter()
+            periods = 1.0 / gen.p["cadence"]
+            F = frames or max(2, int(round(60 * float(np.median(periods)))))
+            gen.evaluate(periods[:, None] * (np.arange(F)[None, :] / F))
+            t2 = time.perf_counter()
+            builds.append(t1 - t0)
+            evals.append(t2 - t1)
+            totals.append(t2 - t0)
+        return gen, F, statistics.median(builds), statistics.median(evals), totals
+
+    gen, F, build, ev, totals = run()
     dt = statistics.median(totals)
     lowered = int((gen.lowered.sum(1) > 0).sum())
     print(f"batch of {n} random animals, {F} frames each ({gen.kernel} kernels): {dt:.3f} s, "
-          f"{n / dt:,.0f} animal-cycles/s (target >= 10,000); build {statistics.median(builds) * 1e3:.0f} ms "
-          f"({lowered} animals carried lower), evaluate {statistics.median(evals) * 1e3:.0f} ms; "
+          f"{n / dt:,.0f} animal-cycles/s (target >= 10,000); build {build * 1e3:.0f} ms "
+          f"({lowered} animals carried lower), evaluate {ev * 1e3:.0f} ms; "
           f"first run {totals[0]:.3f} s")
+    # An even number of frames per cycle: the kernels compute the first half of a
+    # mirror-symmetric walk and mirror it (generator.MIRROR_EVALUATE); an odd one cannot.
+    for F2 in (F + 1, F + 2) if F % 2 else (F - 1, F + 1):
+        _, _, b2, e2, tot2 = run(F2)
+        print(f"    the same batch at {F2} frames per cycle ({'even: half computed, half mirrored' if F2 % 2 == 0 else 'odd: every frame computed'}): "
+              f"{n / statistics.median(tot2):,.0f} animal-cycles/s, build {b2 * 1e3:.0f} ms, evaluate {e2 * 1e3:.0f} ms")
     print(f"    before that, walk_params (reference choice, transfer, speed) for the {n} animals: "
           f"{t_params * 1e3:.0f} ms ({n / t_params:,.0f} animals/s, one Python call each)")
     t0 = time.perf_counter()

@@ -234,6 +234,66 @@ def test_the_mirrored_probe_lowers_as_the_full_one(monkeypatch):
     assert np.abs(r1.positions - r0.positions).max() < 1e-9
 
 
+def _mirror_pair(monkeypatch, sks, ps, t, travel=True):
+    """The kernels' poses at t with and without the mirrored half (generator.MIRROR_EVALUATE)."""
+    res = {}
+    for mirror in (True, False):
+        monkeypatch.setattr(G, "MIRROR_EVALUATE", mirror)
+        res[mirror] = WalkGenerator(sks, ps, travel=travel, kernel="numba").evaluate(t)
+    return res[True], res[False]
+
+
+def _assert_same_poses(a, b, tol=1e-12):
+    for f in ("positions", "q_local", "t_moving", "targets", "q_world"):
+        assert np.abs(getattr(a, f) - getattr(b, f)).max() <= tol, (f, np.abs(getattr(a, f) - getattr(b, f)).max())
+    for f in EXACT + ("contacts",):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+
+
+@pytest.mark.parametrize("travel", [True, False])
+@pytest.mark.parametrize("name, frames", [("horse", 70), ("african_elephant", 84), ("brown_bear", 56), ("cat", 48),
+                                          ("dog", 2), ("dog", 1000)])
+def test_the_mirrored_second_half_of_a_cycle_is_its_full_evaluation(monkeypatch, name, frames, travel):
+    """A mirror-symmetric walk sampled with an even number of frames per cycle: the kernel
+    computes the first half and mirrors it (left <-> right, x -> -x, quaternions x -y -z w,
+    moved on by the travel); every field equals the frame-by-frame evaluation to 1e-12 and
+    every contact, pivot and reachability flag is the same (an elephant's frame falls exactly
+    on a lift-off, where the mirrored side's phase rounds the other way: its contact is worked
+    out at its own phase)."""
+    from zoomorph.gait.api import frame_times
+
+    sk = zm.animal(name)
+    p = walk_params(sk)[0]
+    t, _ = frame_times(p.period, frames / p.period)  # the frames of that many per cycle
+    F = len(t)
+    assert F == frames
+    gen = WalkGenerator([sk], [p], kernel="numba")
+    a_ = gen.pk
+    tt = np.ascontiguousarray(t[None])
+    assert kernels._mirrored(0, F, a_["sc"], a_["fx"], a_["fc"], a_["fk"])
+    assert kernels._half_apart(tt, 0, F // 2, gen.p["cadence"][0])  # the shortcut is taken
+    a, b = _mirror_pair(monkeypatch, [sk], [p], t, travel)
+    _assert_same_poses(a, b)
+    assert np.abs(a.positions[0, F // 2:, JOINT["knee_l"], 2] - a.positions[0, :F // 2, JOINT["knee_l"], 2]).max() > 0.01
+
+
+def test_a_mirrored_batch_is_its_full_evaluation(monkeypatch):
+    """Random animals and the two plantigrade library ones at 40 frames each, and
+    the same animals at frames that are not half a cycle apart (41 frames, and 40 frames at
+    uneven times): the shortcut is taken only where it holds, and the poses are the same."""
+    space = zm.morphology_space()
+    sks = [space.sample(900 + i, temperature=1.2) for i in range(40)] + [zm.animal("brown_bear"), zm.animal("rat")]
+    ps = [walk_params(s)[0] for s in sks]
+    periods = np.array([q.period for q in ps])
+    rng = np.random.default_rng(3)
+    for F, jitter in ((40, 0.0), (41, 0.0), (40, 1e-6)):
+        t = periods[:, None] * (np.arange(F)[None, :] / F) + jitter * rng.random((len(sks), F))
+        a, b = _mirror_pair(monkeypatch, sks, ps, t)
+        _assert_same_poses(a, b, 1e-12 if jitter == 0 else 0.0)
+        taken = [kernels._half_apart(np.ascontiguousarray(t), i, F // 2, 1.0 / periods[i]) for i in range(len(sks))]
+        assert all(taken) if (F % 2 == 0 and jitter == 0) else not any(taken), (F, jitter)
+
+
 @pytest.mark.parametrize("kernel", ["numba", "numpy"])
 def test_a_symmetric_walk_has_the_same_keys_on_both_sides(kernel):
     """Right feet half a cycle after the left ones: the right side's beta keys are the left's

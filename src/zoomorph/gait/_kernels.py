@@ -97,6 +97,15 @@ MOVING = (JOINT["root"], JOINT["sacrum"], JOINT["scapula_end_l"], JOINT["scapula
 MOVE_SLOT = np.array([MOVING.index(j) if j in MOVING else -1 for j in range(len(JOINTS))], np.int64)
 #: Joint whose world rotation (and quaternion) each joint has: its own, or SAME_WORLD's.
 QSRC = np.array([s if s >= 0 else j for j, s in enumerate(SAME_WORLD)], np.int64)
+#: Each joint's mirror image (left <-> right; a midline joint its own) and each MOVING slot's.
+MIRROR_J = np.array([JOINT[n[:-2] + ("_r" if n.endswith("_l") else "_l")] if n[-2:] in ("_l", "_r") else JOINT[n]
+                     for n in JOINTS], np.int64)
+MIRROR_SLOT = np.array([MOVING.index(MIRROR_J[j]) for j in MOVING], np.int64)
+MOVING_ROOT = np.array([JOINT_PARENTS[j] < 0 for j in MOVING])  # a root's translation is its position
+#: A mirrored frame stands in for the one half a cycle later when the two frames' phases are
+#: half a cycle apart to this (in cycles): the poses then differ by at most about this times
+#: the fastest joint's travel per cycle (frame_times' grids: ~1e-16).
+HALF_CYCLE_TOL = 1e-13
 #: Frames per block of the pose kernel (its scratch: J x 16 x FB floats, 280 kB at 64).
 FB = 64
 
@@ -940,17 +949,23 @@ def _rotations(b, f0, n, frames, P, Rw, Q, D, q_local, t_moving):
 
 
 # =========================================================================== kernels
-def _evaluate(t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
+def _evaluate(t, travel, mirror, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
              pos, q_local, t_moving, contacts, targets, reachable, pivot):
-    """Poses at times t (B, F): fills the output arrays (WalkResult's fields) in place."""
+    """Poses at times t (B, F): fills the output arrays (WalkResult's fields) in place.
+
+    mirror: where an animal's walk is mirror-symmetric (:func:`_mirrored`) and its second half
+    of frames lies half a cycle after its first half (:func:`_half_apart`, every cycle that
+    frame_times samples with an even frame count), only the first half is computed; the second
+    is its mirror image (:func:`_mirror_half`), to rounding (~1e-15 m; the tests hold it to
+    the full evaluation and to the numpy generator)."""
     for b in prange(t.shape[0]):
-        _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
+        _evaluate_animal(b, t, travel, mirror, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
                          pos, q_local, t_moving, contacts, targets, reachable, pivot, np.empty((J, 3, FB)),
                          np.empty((J, 9, FB)), np.empty((J, 4, FB)), np.empty(FB))
 
 
 @_jit
-def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
+def _evaluate_animal(b, t, travel, mirror, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
                      pos, q_local, t_moving, contacts, targets, reachable, pivot, P, Rw, Q, D):
     """Animal b's frames of :func:`_evaluate`, FB frames at a time: the body and the leg chains
     frame by frame (branchy, scalar), then the bone rotations, quaternions and local transforms
@@ -972,8 +987,11 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
             _lock_stretch(b, 1, flat, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk))
     k_out = (_lock_stretch(b, 0, d, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk),
              _lock_stretch(b, 1, d, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk))
-    for f0 in range(0, F, FB):
-        n = min(FB, F - f0)
+    H = F // 2
+    half = mirror and F % 2 == 0 and _mirrored(b, F, sc, fx, fc, fk) and _half_apart(t, b, H, sc[b, CADENCE])
+    NF = H if half else F
+    for f0 in range(0, NF, FB):
+        n = min(FB, NF - f0)
         for i in range(n):
             f = f0 + i
             tt = t[b, f]
@@ -1027,6 +1045,56 @@ def _evaluate_animal(b, t, travel, rest, frames, L, lat, pole, offs, sc, bx, bc,
                         _putR(Rw, FORE_IDX[side, 0], i, R_scap)
                     reachable[b, f, foot] = ok
         _rotations(b, f0, n, frames, P, Rw, Q, D, q_local, t_moving)
+    if half:
+        _mirror_half(b, H, t, travel, sc, offs, pos, q_local, t_moving, contacts, targets, reachable, pivot)
+
+
+@_jit
+def _half_apart(t, b, H, cadence):
+    """Frames H..2H-1 of animal b lie half a cycle after frames 0..H-1 (to HALF_CYCLE_TOL)."""
+    for i in range(H):
+        if not abs((t[b, i + H] - t[b, i]) * cadence - 0.5) <= HALF_CYCLE_TOL:
+            return False
+    return True
+
+
+@_jit
+def _mirror_half(b, H, t, travel, sc, offs, pos, q_local, t_moving, contacts, targets, reachable, pivot):
+    """Frames H..2H-1 of animal b as the mirror images (x -> -x, left <-> right) of frames 0..H-1,
+    moved forward by the travel in between: world positions, local quaternions (x y z w ->
+    x -y -z w, the rotation mirrored), local translations and reachability. Contacts, pivots
+    and foot targets are worked out at the frame's own phase (cheap, and a contact that starts
+    or ends exactly at a frame then gets the same flag as the full evaluation: the mirrored
+    side's phase can round the other way)."""
+    speed = sc[b, SPEED] if travel else 0.0
+    d = sc[b, DUTY]
+    for i in range(H):
+        f, g = i, i + H
+        move = speed * t[b, g] - speed * t[b, f]
+        for j in range(J):
+            k = MIRROR_J[j]
+            pos[b, g, j, 0] = 0.0 - pos[b, f, k, 0]
+            pos[b, g, j, 1] = pos[b, f, k, 1] + move
+            pos[b, g, j, 2] = pos[b, f, k, 2]
+            q_local[b, g, j, 0] = q_local[b, f, k, 0]
+            q_local[b, g, j, 1] = 0.0 - q_local[b, f, k, 1]
+            q_local[b, g, j, 2] = 0.0 - q_local[b, f, k, 2]
+            q_local[b, g, j, 3] = q_local[b, f, k, 3]
+        for m in range(MIRROR_SLOT.shape[0]):
+            k = MIRROR_SLOT[m]
+            t_moving[b, g, m, 0] = 0.0 - t_moving[b, f, k, 0]
+            t_moving[b, g, m, 1] = t_moving[b, f, k, 1] + (move if MOVING_ROOT[m] else 0.0)
+            t_moving[b, g, m, 2] = t_moving[b, f, k, 2]
+        u = np.mod(t[b, g] * sc[b, CADENCE], 1.0)
+        dy = speed * t[b, g]
+        for foot in range(4):
+            limb, side = foot // 2, foot % 2
+            w = np.mod(u - sc[b, PH_HL + foot], 1.0)
+            tgt, _, pv = _target(b, limb, side, w, sc, offs)
+            contacts[b, g, foot] = w < d
+            targets[b, g, foot, 0], targets[b, g, foot, 1], targets[b, g, foot, 2] = tgt[0], tgt[1] + dy, tgt[2]
+            pivot[b, g, foot] = pv
+            reachable[b, g, foot] = reachable[b, f, foot ^ 1]
 
 
 def _probe(sel, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, need, low):

@@ -99,6 +99,12 @@ GUARD_ITERATIONS = 6
 #: (its right legs repeat the left ones half a cycle later; ``_kernels._probe``): half the
 #: probe's work. False probes the whole cycle, as the numpy generator does (tests compare the two).
 MIRROR_PROBE = True
+#: The compiled pose evaluation computes the first half of the frames only when a walk is
+#: mirror-symmetric and its frames' second half lies half a cycle after the first (an even
+#: number of frames per cycle, as frame_times gives them): the second half is the first one's
+#: mirror image (``_kernels._mirror_half``), to rounding. False evaluates every frame (tests
+#: compare the two).
+MIRROR_EVALUATE = True
 #: The probe looks at each foot again at this many local phases just after its lift-off and as
 #: many just before its touchdown, spaced 1 / (EDGE_PHASES n) of the cycle (``edge_phases``):
 #: there a leg can stretch past its reach limit for a few milliseconds between two of the n
@@ -1546,9 +1552,10 @@ class WalkGenerator:
                 pos, t_moving, q_local = out.positions, out.t_moving, out.q_local
                 contacts, reachable, targets, pivots = out.contacts, out.reachable, out.targets, out.pivot
             k = self._k
-            (k.evaluate_parallel if B * F >= k.PARALLEL_WORK else k.evaluate)(tt, self.travel, a["rest"], a["frames"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"],
-                             a["bx"], a["bc"], a["nx"], a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"],
-                             pos, q_local, t_moving, contacts, targets, reachable, pivots)
+            (k.evaluate_parallel if B * F >= k.PARALLEL_WORK else k.evaluate)(
+                tt, self.travel, MIRROR_EVALUATE, a["rest"], a["frames"], a["L"], a["lat"], a["pole"], a["offs"],
+                a["sc"], a["bx"], a["bc"], a["nx"], a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"],
+                pos, q_local, t_moving, contacts, targets, reachable, pivots)
             return WalkResult(times=t, phase=u, positions=pos, q_local=q_local, t_moving=t_moving,
                               t_rest=self._t_rest(), contacts=contacts, targets=targets, reachable=reachable,
                               pivot=pivots, keys=keys)

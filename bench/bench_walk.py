@@ -86,8 +86,9 @@ def bench_batch(n, repeat=3):
     # mirror-symmetric walk and mirror it (generator.MIRROR_EVALUATE); an odd one cannot.
     for F2 in (F + 1, F + 2) if F % 2 else (F - 1, F + 1):
         _, _, b2, e2, tot2 = run(F2)
-        print(f"    the same batch at {F2} frames per cycle ({'even: half computed, half mirrored' if F2 % 2 == 0 else 'odd: every frame computed'}): "
-              f"{n / statistics.median(tot2):,.0f} animal-cycles/s, build {b2 * 1e3:.0f} ms, evaluate {e2 * 1e3:.0f} ms")
+        how = "even: half computed, half mirrored" if F2 % 2 == 0 else "odd: every frame computed"
+        print(f"    the same batch at {F2} frames per cycle ({how}): {n / statistics.median(tot2):,.0f} "
+              f"animal-cycles/s, build {b2 * 1e3:.0f} ms, evaluate {e2 * 1e3:.0f} ms")
     print(f"    before that, walk_params (reference choice, transfer, speed) for the {n} animals: "
           f"{t_params * 1e3:.0f} ms ({n / t_params:,.0f} animals/s, one Python call each)")
     t0 = time.perf_counter()

@@ -274,7 +274,8 @@ def test_the_mirrored_second_half_of_a_cycle_is_its_full_evaluation(monkeypatch,
     assert kernels._half_apart(tt, 0, F // 2, gen.p["cadence"][0])  # the shortcut is taken
     a, b = _mirror_pair(monkeypatch, [sk], [p], t, travel)
     _assert_same_poses(a, b)
-    assert np.abs(a.positions[0, F // 2:, JOINT["knee_l"], 2] - a.positions[0, :F // 2, JOINT["knee_l"], 2]).max() > 0.01
+    knee_z = a.positions[0, :, JOINT["knee_l"], 2]
+    assert np.abs(knee_z[F // 2:] - knee_z[:F // 2]).max() > 0.01  # the halves are not the same pose
 
 
 def test_a_mirrored_batch_is_its_full_evaluation(monkeypatch):

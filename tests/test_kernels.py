@@ -150,7 +150,7 @@ def test_parallel_kernels_are_parallel_builds_of_their_own():
     """numba's disk cache keys a function by name and line, not by its flags: the parallel
     kernels must carry names of their own, or each process loads whichever build was cached
     first (the batch ran on one thread)."""
-    for name in ("evaluate", "probe", "search_beta"):
+    for name in ("evaluate", "probe", "vprobe", "search_beta"):
         serial, par = getattr(kernels, name), getattr(kernels, name + "_parallel")
         assert par.targetoptions.get("parallel") and not serial.targetoptions.get("parallel")
         assert par.py_func.__qualname__ != serial.py_func.__qualname__
@@ -212,6 +212,86 @@ def test_an_asymmetric_walk_is_probed_on_both_sides():
     a = gk.pk
     assert not kernels._mirrored(0, 96, a["sc"], a["fx"], a["fc"], a["fk"])
     _assert_same(gk, gn, rk, rn)
+
+
+def _ulps(a, b):
+    """|a - b| in units in the last place of b (at least the smallest normal's)."""
+    return np.abs(a - b) / np.spacing(np.maximum(np.abs(b), np.finfo(float).tiny))
+
+
+def test_polynomial_sine_and_cosine_are_libms_to_a_few_ulp():
+    """The vectorised probe's sin and cos (one reduction by pi/2 in three parts, Taylor series)
+    against libm: across the angles a walk meets, the multiples of pi/4 where the quadrant
+    changes, tiny angles and signed zeros."""
+    rng = np.random.default_rng(3)
+    x = np.concatenate([rng.uniform(-20, 20, 200_000), rng.uniform(-1e-3, 1e-3, 10_000),
+                        np.arange(-64, 65) * (math.pi / 4), np.nextafter(np.arange(-64, 65) * (math.pi / 4), 0),
+                        [0.0, -0.0, 1e-300, -1e-300, 5e-324, 1e4, -1e4]])
+    s, c = np.empty_like(x), np.empty_like(x)
+    kernels.sincos(x, s, c)
+    assert _ulps(s, np.sin(x)).max() <= 4 and _ulps(c, np.cos(x)).max() <= 4
+    assert np.signbit(s[x == 0]).tolist() == np.signbit(x[x == 0]).tolist()  # sin(-0) = -0
+
+
+def test_polynomial_atan2_is_libms_to_a_few_ulp_with_its_signed_zeros():
+    rng = np.random.default_rng(4)
+    n = 200_000
+    mag = 10.0 ** rng.uniform(-6, 3, (2, n))
+    y, x = mag * rng.choice([-1.0, 1.0], (2, n))
+    t = np.tan(np.array([math.pi / 8, 3 * math.pi / 8]))  # where the reduction switches
+    y = np.concatenate([y, t, -t, np.ones(4), [1.0, -1.0, 0.0, -0.0, 0.0, -0.0, 0.0, -0.0, 2.0, -2.0]])
+    x = np.concatenate([x, np.ones(4), [1.0, -1.0, 1.0, -1.0], [0.0, 0.0, 1.0, 1.0, -1.0, -1.0, 0.0, -0.0, -0.0, 0.0]])
+    out = np.empty_like(x)
+    kernels.atan2(y, x, out)
+    ref = np.arctan2(y, x)
+    assert _ulps(out, ref).max() <= 4
+    assert np.signbit(out).tolist() == np.signbit(ref).tolist()
+    zeros = (y == 0) & (x == 0)
+    np.testing.assert_array_equal(out[zeros], ref[zeros])  # +-0 or +-pi as libm
+
+
+@pytest.mark.parametrize("mirror", [True, False])
+def test_the_vectorised_probe_is_the_scalar_one(mirror):
+    """kernels.vprobe (phases as arrays, SIMD loops, the scalar chain where a leg nears its
+    reach or a hock its bend margin) against kernels.probe, phase by phase: the same girdle
+    drops and skull low points to 1e-12 m and the same out-of-reach flags. Keyed without
+    fitting (fit=False), many legs do not reach, so the scalar chains are exercised too."""
+    space = zm.morphology_space()
+    sks = [zm.animal(n) for n in animal_names()] + [space.sample(900 + i, temperature=1.4) for i in range(120)]
+    ps = [walk_params(s)[0] for s in sks]
+    for fit in (False, True):
+        gen = WalkGenerator(sks, ps, kernel="numba", fit=fit)
+        a = gen.pk
+        args = [a[k] for k in ("rest", "L", "lat", "pole", "offs", "sc", "bx", "bc", "nx", "nc", "sx", "scc", "fx",
+                               "fc", "fk")]
+        sel = np.arange(len(sks))
+        out = {}
+        for name in ("probe", "vprobe"):
+            need, low = np.empty((len(sks), 4)), np.empty(len(sks))
+            getattr(kernels, name)(sel, 96, mirror, *args, need, low)
+            out[name] = need, low
+        (n0, l0), (n1, l1) = out["probe"], out["vprobe"]
+        np.testing.assert_allclose(n1[:, :2], n0[:, :2], atol=1e-12, rtol=0)
+        np.testing.assert_array_equal(n1[:, 2:], n0[:, 2:])
+        np.testing.assert_allclose(l1, l0, atol=1e-12, rtol=0)
+        if not fit:
+            assert (n0[:, :2] > 0).sum() > 40  # legs out of reach: repairs on the scalar chains
+            assert n0[:, 2:].sum() > 0  # and some not even then
+
+
+def test_the_vectorised_probe_lowers_as_the_scalar_one(monkeypatch):
+    """The whole fit with either probe: the same animals carried lower by the same amounts."""
+    space = zm.morphology_space()
+    sks = [space.sample(700 + i, temperature=1.5) for i in range(60)]
+    ps = [walk_params(s)[0] for s in sks]
+    res = {}
+    for vec in (True, False):
+        monkeypatch.setattr(G, "VECTOR_PROBE", vec)
+        gen = WalkGenerator(sks, ps, kernel="numba")
+        res[vec] = gen.lowered, gen.head_raised
+    assert (res[True][0] > 0).sum() > 5
+    np.testing.assert_allclose(res[True][0], res[False][0], atol=1e-12)
+    np.testing.assert_allclose(res[True][1], res[False][1], atol=1e-12)
 
 
 def test_the_mirrored_probe_lowers_as_the_full_one(monkeypatch):

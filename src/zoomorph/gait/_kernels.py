@@ -1351,11 +1351,463 @@ def _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat
     return ok and (be > math.radians(1)) and (be < math.radians(179))
 
 
+# =========================================================================== the vectorised probe
+# The reach/skull probe of :func:`_probe`, laid out for SIMD (:func:`_vprobe`).
+#
+# The scalar probe walks one phase at a time through the body, the four feet and their leg
+# chains: code full of branches and libm calls, which LLVM cannot vectorise. Here one animal's
+# phases are arrays (structure of arrays), and each stage (the body's interpolants, the
+# trunk, each foot's target and angles, each leg chain) is a loop over those arrays of
+# straight-line arithmetic with selects instead of branches, and sine, cosine and arctangent
+# as polynomials (:func:`_sincos`, :func:`_atan2`), so that LLVM turns the loops into vector
+# code (AVX2 / AVX-512 where the processor has them).
+#
+# Only the common case of a leg chain is done that way: a leg within its reach, no reach repair
+# and (hind) no bend-margin round. A phase where a chain comes within a guard band of any of
+# those cases (about 3 % of them in random animals) is worked out again by the scalar chain
+# (:func:`_hind_at` / :func:`_fore_at`), which decides for itself. The result is the scalar
+# probe's to rounding (about 1e-15 m; the polynomials are within a few ulp of libm); tests hold
+# the two to 1e-12 m and the same flags.
+
+# ---------------------------------------------------------------- polynomial sin, cos, atan2
+# sin and cos from one reduction x = k pi/2 + r, |r| <= pi/4: pi/2 in three parts (the first
+# with 33 significant bits, so k * PIO2_1 is exact for |k| < 2**20), Taylor series to r**17
+# and r**16 (truncation below 1e-19). Within a few ulp of libm for |x| < 1e5.
+TWO_OVER_PI = 2.0 / math.pi
+PIO2_1, PIO2_2, PIO2_3 = 1.5707963267341256, 6.077100506303966e-11, 2.0222662487959506e-21
+S3, S5, S7, S9 = -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0
+S11, S13, S15, S17 = -1.0 / 39916800.0, 1.0 / 6227020800.0, -1.0 / 1307674368000.0, 1.0 / 355687428096000.0
+C2, C4, C6, C8 = -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0
+C10, C12, C14, C16 = -1.0 / 3628800.0, 1.0 / 479001600.0, -1.0 / 87178291200.0, 1.0 / 20922789888000.0
+# atan(z) = z f(z**2) for |z| <= tan(pi/8): f as a degree-11 polynomial, interpolating f at the
+# 12 Chebyshev nodes of [0, tan(pi/8)**2] (computed with mpmath at 50 digits; relative error of
+# the rounded coefficients below 5e-18).
+AT = (1.0, -0.3333333333333312, 0.19999999999940893, -0.14285714279250245, 0.11111110744919658,
+      -0.09090896809064027, 0.07692045330902225, -0.06662951813629191, 0.05846878297330872,
+      -0.05035102456601552, 0.03796525745386593, -0.017805397205419446)
+AT0, AT1, AT2, AT3, AT4, AT5, AT6, AT7, AT8, AT9, AT10, AT11 = AT
+TAN_PI_8 = math.tan(math.pi / 8)
+PI, PI_2, PI_4 = math.pi, math.pi / 2, math.pi / 4
+TWO_PI = 2 * math.pi
+#: Guard bands: a chain this close (relative) to a reach limit, or a hock this close (rad) to
+#: its bend margin or its unwrap's seam, is left to the scalar chain.
+GUARD_REL = 1e-9
+GUARD_ANGLE = 1e-9
+
+
+@_jin
+def _sincos(x):
+    k = np.floor(x * TWO_OVER_PI + 0.5)
+    r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3
+    z = r * r
+    s = r + r * (z * (S3 + z * (S5 + z * (S7 + z * (S9 + z * (S11 + z * (S13 + z * (S15 + z * S17))))))))
+    s = r if z == 0.0 else s  # sin(-0) = -0 (the sum above gives +0)
+    c = 1.0 + z * (C2 + z * (C4 + z * (C6 + z * (C8 + z * (C10 + z * (C12 + z * (C14 + z * C16)))))))
+    q = k - 4.0 * np.floor(k * 0.25)  # quadrant 0..3
+    odd = (q == 1.0) or (q == 3.0)
+    a = c if odd else s
+    bb = s if odd else c
+    sn = -a if q >= 2.0 else a
+    cs = -bb if (q == 1.0 or q == 2.0) else bb
+    return sn, cs
+
+
+@_jin
+def _atan2(y, x):
+    ax, ay = abs(x), abs(y)
+    hi = max(ax, ay)
+    lo = min(ax, ay)
+    t = lo / hi
+    t = 0.0 if hi == 0.0 else t
+    big = t > TAN_PI_8
+    zb = (t - 1.0) / (t + 1.0)
+    z = zb if big else t
+    s = z * z
+    p = AT0 + s * (AT1 + s * (AT2 + s * (AT3 + s * (AT4 + s * (AT5 + s * (AT6 + s * (AT7 + s * (AT8 + s * (
+        AT9 + s * (AT10 + s * AT11))))))))))
+    r = z * p
+    r = r + PI_4 if big else r
+    r = PI_2 - r if ay > ax else r
+    r = PI - r if math.copysign(1.0, x) < 0.0 else r
+    return math.copysign(r, y)
+
+
+@_jit
+def sincos(x, s, c):
+    """The polynomial sine and cosine of x (N,) into s, c (for the tests)."""
+    for i in range(x.shape[0]):
+        s[i], c[i] = _sincos(x[i])
+
+
+@_jit
+def atan2(y, x, out):
+    """The polynomial atan2 of y, x (N,) into out (for the tests)."""
+    for i in range(x.shape[0]):
+        out[i] = _atan2(y[i], x[i])
+
+
+# ---------------------------------------------------------------- interpolants over arrays
+@_jin
+def _lookup(x, r, K, u, P, kk, ss):
+    """kk[:P], ss[:P]: interval and local s of phases u[:P] (in [0, 1)) on the periodic knots
+    x[r, :K] (``_knot``, the same numbers)."""
+    for p in range(P):
+        kk[p] = -1
+    for i in range(K):
+        xi = x[r, i]
+        for p in range(P):
+            kk[p] += 1 if u[p] >= xi else 0
+    for p in range(P):
+        k = kk[p]
+        k = K - 1 if k < 0 else k
+        x0 = x[r, k]
+        last = k >= K - 1
+        xn = x[r, 0 if last else k + 1] + (1.0 if last else 0.0)
+        h = xn - x0
+        uu = u[p] + 1.0 if u[p] < x0 else u[p]
+        kk[p] = k
+        ss[p] = (uu - x0) / h
+
+
+# ---------------------------------------------------------------- the probe
+def _vprobe(sel, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk, need, low):
+    """``_probe`` (same arguments, same results to rounding), vectorised over each
+    animal's phases."""
+    for i in prange(sel.shape[0]):
+        nh, nf, hh, hf, lo = _vprobe_animal(sel[i], n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc,
+                                            fx, fc, fk)
+        need[i, 0], need[i, 1], need[i, 2], need[i, 3] = nh, nf, hh, hf
+        low[i] = lo
+
+
+# Rows of the body scratch (B_*) and of a foot's (F_*).
+B_U, B_SACZ, B_CT, B_ST, B_CR, B_SR, B_SPX, B_SPY, B_SPZ, B_SOL, B_SOR, B_LOW, B_S = range(13)
+NB_ROWS = 13
+F_W, F_X, F_Y, F_Z, F_AL, F_BE, F_S, F_PITCH = range(8)
+NF_ROWS = 8
+
+
+@_jit
+def _vprobe_animal(b, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk):
+    """Animal b's row of :func:`_vprobe`: needs (hind, fore), out-of-reach flags, low point."""
+    rest, L, lat, pole, offs, sc = (_borrowed(rest), _borrowed(L), _borrowed(lat), _borrowed(pole), _borrowed(offs),
+                                    _borrowed(sc))
+    bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
+    fx, fc, fk = _borrowed(fx), _borrowed(fc), _borrowed(fk)
+    mirrored = mirror and _mirrored(b, n, sc, fx, fc, fk)
+    m = n // 2 if mirrored else n
+    se = 1 if mirrored else 2  # sides probed at their edge phases
+    E = EDGE_PHASES
+    P = m + 2 * 2 * E * se
+    Q = m + 2 * E
+    body = np.empty((NB_ROWS, P))
+    kk = np.empty(P, np.int64)
+    foot = np.empty((NF_ROWS, Q))
+    res = np.empty(Q)  # a chain's girdle drop, NaN where the scalar chain must work it out
+    # Phases: k / n, then each (limb, side)'s 2 E edge phases (_kernels._probe_animal).
+    u = body[B_U]
+    d = sc[b, DUTY]
+    for k in range(m):
+        u[k] = k / n
+    for limb in range(2):
+        for side in range(se):
+            base = m + 2 * E * (limb * se + side)
+            ph = sc[b, PH_HL + 2 * limb + side]
+            for j in range(2 * E):
+                kj = j % E + 1
+                w = d + kj / (E * n) if j < E else 1.0 - kj / (E * n)
+                x = ph + w
+                u[base + j] = x - np.floor(x)
+    _body_soa(b, P, m, body, kk, rest, sc, bx, bc, nx, nc, sx, scc)
+    lo = np.inf
+    for p in range(m):
+        lo = min(lo, body[B_LOW, p])
+    nh, nf, hh, hf = -np.inf, -np.inf, 0.0, 0.0
+    for limb in range(2):
+        for side in range(2):
+            q_n = Q if side < se else m
+            base = m + 2 * E * (limb * se + side)
+            eo = base - m  # lane q >= m looks at body phase q + eo
+            _foot_soa(b, limb, side, q_n, m, eo, body, foot, kk, sc, offs, fx, fc, fk)
+            if limb == 0:
+                _hind_soa(b, side, q_n, m, eo, body, foot, res, rest, sc, L, lat, pole, offs)
+            else:
+                _fore_soa(b, side, q_n, m, eo, body, foot, res, sc, L, lat, pole, offs)
+            for q in range(q_n):
+                p = q if q < m else q + eo
+                tgt = (foot[F_X, q], foot[F_Y, q], foot[F_Z, q])
+                if not res[q] == res[q]:  # NaN: the scalar chain's
+                    ct, st = body[B_CT, p], body[B_ST, p]
+                    R_tr = (1.0, 0.0, 0.0, 0.0, ct, -st, 0.0, st, ct)
+                    if limb == 0:
+                        cr, sr = body[B_CR, p], body[B_SR, p]
+                        R_pe = _mm(R_tr, (cr, 0.0, sr, 0.0, 1.0, 0.0, -sr, 0.0, cr))
+                        sac = (rest[b, J_SACRUM, 0], rest[b, J_SACRUM, 1], body[B_SACZ, p])
+                        top, _, _, _, _, _, ok, goal = _hind_at(b, side, sac, R_pe, tgt, foot[F_AL, q], foot[F_BE, q],
+                                                                sc, L, lat, pole, offs, True, 0.0, 1.0, 0.0)
+                        nd = _need(top, goal, sc[b, LIM_H])
+                    else:
+                        spine = (body[B_SPX, p], body[B_SPY, p], body[B_SPZ, p])
+                        so = body[B_SOL, p] if side == 0 else body[B_SOR, p]
+                        _, top, _, _, _, _, _, _, ok, goal = _fore_at(b, side, spine, R_tr, so, tgt, foot[F_AL, q],
+                                                                      foot[F_BE, q], sc, L, lat, pole, offs, True, 0.0,
+                                                                      1.0, 0.0, 0.0, False)
+                        nd = _need(top, goal, sc[b, LIM_F])
+                    x = 0.0 if ok else 1.0
+                else:
+                    nd, x = res[q], 0.0
+                if limb == 0:
+                    nh, hh = max(nh, nd), max(hh, x)
+                else:
+                    nf, hf = max(nf, nd), max(hf, x)
+    return nh, nf, hh, hf, lo
+
+
+@_jin
+def _body_soa(b, P, m, body, kk, rest, sc, bx, bc, nx, nc, sx, scc):
+    """``_body`` at the phases body[B_U, :P] into the rows of body: sacrum height,
+    trunk pitch (cos, sin), pelvis roll (cos, sin), spine, scapula offsets (l, r) and (first
+    m phases) the skull's low point."""
+    u, ss = body[B_U], body[B_S]
+    _lookup(bx, b, 4, u, P, kk, ss)
+    for p in range(P):  # pelvis z, roll, head z (kept in the rows they make room in)
+        r = 4 * b + kk[p]
+        body[B_SACZ, p] = _cubic(bc, r, 0, ss[p])
+        body[B_CR, p] = _cubic(bc, r, 1, ss[p])
+        body[B_LOW, p] = _cubic(bc, r, 2, ss[p])
+    _lookup(nx, b, 4, u, P, kk, ss)
+    for p in range(P):  # neck z
+        body[B_ST, p] = _cubic(nc, b, kk[p], ss[p])
+    sac0x, sac0y, sac0z = rest[b, J_SACRUM, 0], rest[b, J_SACRUM, 1], rest[b, J_SACRUM, 2]
+    o_ny, o_nz = rest[b, J_NECK, 1] - sac0y, rest[b, J_NECK, 2] - sac0z
+    dz0 = rest[b, J_NECK, 2] - sac0z
+    sp_off = _off(rest, b, J_SACRUM, J_SPINE)
+    nk_off = _off(rest, b, J_SPINE, J_NECK)
+    cerv = _off(rest, b, J_NECK, J_HEAD)
+    o_brain, o_snout = _off(rest, b, J_HEAD, J_BRAIN), _off(rest, b, J_HEAD, J_SNOUT)
+    head0z = rest[b, J_HEAD, 2]
+    hp_c, hp_s = sc[b, HP_COS], sc[b, HP_SIN]
+    for p in range(P):
+        pz, roll, hz, nz = body[B_SACZ, p], body[B_CR, p], body[B_LOW, p], body[B_ST, p]
+        ct, st = _pitch_cs(o_ny, o_nz, dz0 + nz - pz)
+        R_tr = (1.0, 0.0, 0.0, 0.0, ct, -st, 0.0, st, ct)
+        sr, cr = _sincos(roll)
+        sac = (sac0x, sac0y, sac0z + pz)
+        spine = _add(sac, _mv(R_tr, sp_off))
+        neck = _add(spine, _mv(R_tr, nk_off))
+        cn, sn = _pitch_cs(cerv[1], cerv[2], head0z + hz - neck[2])
+        R_neck = (1.0, 0.0, 0.0, 0.0, cn, -sn, 0.0, sn, cn)
+        R_head = _mm(R_neck, (1.0, 0.0, 0.0, 0.0, hp_c, -hp_s, 0.0, hp_s, hp_c))
+        head = _add(neck, _mv(R_neck, cerv))
+        lo = min(head[2], _add(head, _mv(R_head, o_brain))[2])
+        body[B_LOW, p] = min(lo, _add(head, _mv(R_head, o_snout))[2])
+        body[B_SACZ, p] = sac[2]
+        body[B_CT, p], body[B_ST, p], body[B_CR, p], body[B_SR, p] = ct, st, cr, sr
+        body[B_SPX, p], body[B_SPY, p], body[B_SPZ, p] = spine
+    for side in range(2):
+        row = B_SOL + side
+        _lookup(sx, 2 * b + side, 3, u, P, kk, ss)
+        for p in range(P):
+            body[row, p] = _cubic(scc, 2 * b + side, kk[p], ss[p])
+
+
+@_jin
+def _foot_soa(b, limb, side, Q, m, eo, body, foot, kk, sc, offs, fx, fc, fk):
+    """``_foot`` (its target, pitch and foot angles) into the rows of foot, lane q at
+    the body phase q (q < m) or q + eo (the edge phases)."""
+    ph = sc[b, PH_HL + 2 * limb + side]
+    u = body[B_U]
+    for seg in range(2):
+        q0, q1, off = (0, m, 0) if seg == 0 else (m, Q, eo)
+        for q in range(q0, q1):
+            x = u[q + off] - ph
+            foot[F_W, q] = x - np.floor(x)
+    d = sc[b, DUTY]
+    stride = sc[b, STRIDE]
+    s = sc[b, CENTRE_H + limb]
+    h = sc[b, HEIGHT_H + limb]
+    centre = 0.0 if limb == 0 else sc[b, SHOULDER_Y]
+    D = d * stride
+    yc = centre + D * (0.5 + s)
+    yr = centre + D * (-0.5 + s)
+    yl = yr + 0.2 * stride
+    v_sw = -D / d * (1 - d)
+    # The swing paths' keys (_kernels._path3 / _path4): per segment its start and end value
+    # and slopes (times the segment's length), its start and length.
+    k1 = 1.0 / 3.0
+    k2 = 0.6 if limb == 1 else 1.0
+    if limb == 0:
+        h0, h1, h2 = k1, 1.0 - k1, 1.0
+        my1 = _fc_slope(h0, h1, (yl - yr) / h0, (yc - yl) / h1)
+        mz1 = _fc_slope(h0, h1, (h - 0.0 * h) / h0, (0.0 * h - h) / h1)
+        y0, y1, y2, y3 = yr, yl, yc, yc
+        z0, z1, z2, z3 = 0.0 * h, h, 0.0 * h, 0.0 * h
+        my2, mz2 = v_sw, 0.0 * v_sw  # the end slope (m2 of _path3)
+        my3, mz3 = v_sw, 0.0 * v_sw
+    else:
+        h0, h1, h2 = k1, k2 - k1, 1.0 - k2
+        y0, y1, y2, y3 = yr, yl, yl + 0.85 * (yc - yl), yc
+        z0, z1, z2, z3 = 0.0 * h, h, 0.55 * h, 0.0 * h
+        my1 = _fc_slope(h0, h1, (y1 - y0) / h0, (y2 - y1) / h1)
+        my2 = _fc_slope(h1, h2, (y2 - y1) / h1, (y3 - y2) / h2)
+        mz1 = _fc_slope(h0, h1, (z1 - z0) / h0, (z2 - z1) / h1)
+        mz2 = _fc_slope(h1, h2, (z2 - z1) / h1, (z3 - z2) / h2)
+        my3, mz3 = v_sw, 0.0 * v_sw
+    my0, mz0 = v_sw, 0.0 * v_sw
+    xw = (-1.0 if side == 0 else 1.0) * sc[b, WIDTH_H + limb]
+    hp = sc[b, HEEL_PITCH]
+    for q in range(Q):
+        w = foot[F_W, q]
+        sw = min(max((w - d) / (1 - d), 0.0), 1.0)
+        # segment of the swing path (path3: 0 below k1, else 1; path4: 0, 1, 2 at k1, k2)
+        if limb == 0:
+            g1 = sw >= k1
+            loc = (sw - k1) / h1 if g1 else sw / h0
+            ya, yb = (y1, y2) if g1 else (y0, y1)
+            ma, mb = (my1 * h1, my2 * h1) if g1 else (my0 * h0, my1 * h0)
+            za, zb = (z1, z2) if g1 else (z0, z1)
+            na, nb = (mz1 * h1, mz2 * h1) if g1 else (mz0 * h0, mz1 * h0)
+        else:
+            g2 = sw >= k2
+            g1 = (sw >= k1) and not g2
+            loc = (sw - k2) / h2 if g2 else ((sw - k1) / h1 if g1 else sw / h0)
+            ya = y2 if g2 else (y1 if g1 else y0)
+            yb = y3 if g2 else (y2 if g1 else y1)
+            ma = my2 * h2 if g2 else (my1 * h1 if g1 else my0 * h0)
+            mb = my3 * h2 if g2 else (my2 * h1 if g1 else my1 * h0)
+            za = z2 if g2 else (z1 if g1 else z0)
+            zb = z3 if g2 else (z2 if g1 else z1)
+            na = mz2 * h2 if g2 else (mz1 * h1 if g1 else mz0 * h0)
+            nb = mz3 * h2 if g2 else (mz2 * h1 if g1 else mz1 * h0)
+        loc = min(max(loc, 0.0), 1.0)
+        stance = w < d
+        y = yc - (w / d) * D if stance else _hermite(loc, ya, yb, ma, mb)
+        z = 0.0 if stance else max(_hermite(loc, za, zb, na, nb), 0.0)
+        if w < FLAT_AT * d:
+            f = 1.0 - _smooth_v(w / (FLAT_AT * d))
+        elif w > 1.0 - PRE_LAND:
+            f = _smooth_v((w - (1.0 - PRE_LAND)) / PRE_LAND)
+        else:
+            f = 0.0
+        foot[F_X, q], foot[F_Y, q], foot[F_Z, q] = xw, y, z
+        foot[F_PITCH, q] = hp * f
+    if hp > 0:  # plantigrade heel strike: the foot turned about its heel
+        heel_off = (offs[b, 3 + limb, side, 0], offs[b, 3 + limb, side, 1], offs[b, 3 + limb, side, 2])
+        for q in range(Q):
+            tgt = (foot[F_X, q], foot[F_Y, q], foot[F_Z, q])
+            heel = _add(tgt, heel_off)
+            sp, cp = _sincos(foot[F_PITCH, q])
+            tgt = _add(heel, _mv((1.0, 0.0, 0.0, 0.0, cp, -sp, 0.0, sp, cp), _sub(tgt, heel)))
+            foot[F_X, q], foot[F_Y, q], foot[F_Z, q] = tgt
+    for which in range(2):
+        r = 8 * b + 4 * limb + 2 * which + side
+        _lookup(fx, r, fk[limb, which], foot[F_W], Q, kk, foot[F_S])
+        row = F_AL + which
+        for q in range(Q):
+            foot[row, q] = _cubic(fc, r, kk[q], foot[F_S, q]) - foot[F_PITCH, q]
+
+
+@_jin
+def _smooth_v(s):
+    s = min(max(s, 0.0), 1.0)
+    return s * s * (3 - 2 * s)
+
+
+@_jin
+def _hind_soa(b, side, Q, m, eo, body, foot, res, rest, sc, L, lat, pole, offs):
+    """The hind chain of ``_probe_foot`` where it takes no repair: the girdle drop
+    into res, NaN where the scalar chain must work it out (near or past the
+    reach, the hock near its bend margin or its unwrap's seam, a degenerate pole)."""
+    oh = (offs[b, 0, side, 0], offs[b, 0, side, 1], offs[b, 0, side, 2])
+    p0 = (pole[b, 0, side, 0], pole[b, 0, side, 1], pole[b, 0, side, 2])
+    L0, L1, L2, L3 = L[b, 0, 0], L[b, 0, 1], L[b, 0, 2], L[b, 0, 3]
+    lt, lm = lat[b, 0, side, 0], lat[b, 0, side, 1]
+    s_t, s_m = math.sqrt(max(0.0, 1.0 - lt * lt)), math.sqrt(max(0.0, 1.0 - lm * lm))
+    reach = REACH * (L0 + L1)
+    hi_d, lo_d = reach * (1.0 - GUARD_REL), abs(L0 - L1) * (1.0 + GUARD_REL)
+    ankle_rest = sc[b, RB1]
+    sign = 1.0 if ankle_rest >= 0 else -1.0
+    lim = sc[b, LIM_H]
+    sac0x, sac0y = rest[b, J_SACRUM, 0], rest[b, J_SACRUM, 1]
+    for seg in range(2):
+        q0, q1, off = (0, m, 0) if seg == 0 else (m, Q, eo)
+        for q in range(q0, q1):
+            p = q + off
+            ct, st, cr, sr = body[B_CT, p], body[B_ST, p], body[B_CR, p], body[B_SR, p]
+            R_pe = _mm((1.0, 0.0, 0.0, 0.0, ct, -st, 0.0, st, ct), (cr, 0.0, sr, 0.0, 1.0, 0.0, -sr, 0.0, cr))
+            hip = _add((sac0x, sac0y, body[B_SACZ, p]), _mv(R_pe, oh))
+            pl = _mv(R_pe, p0)
+            toe = (foot[F_X, q], foot[F_Y, q], foot[F_Z, q])
+            sa, ca = _sincos(foot[F_AL, q])
+            sb, cb = _sincos(foot[F_BE, q])
+            mtp = _sub(toe, _mul((lt, s_t * ca, -s_t * sa), L3))
+            ankle = _sub(mtp, _mul((lm, s_m * cb, -s_m * sb), L2))
+            v = _sub(ankle, hip)
+            dd = _norm(v)
+            n_ = max(dd, EPS)
+            un = (v[0] / n_, v[1] / n_, v[2] / n_)
+            pu = _dot(pl, un)
+            wv = (pl[0] - pu * un[0], pl[1] - pu * un[1], pl[2] - pu * un[2])
+            wn = _norm(wv)
+            wv = _mul(wv, 1.0 / max(wn, EPS))
+            cos_a = min(max((L0 * L0 + dd * dd - L1 * L1) / max(2 * L0 * dd, EPS), -1.0), 1.0)
+            sin_a = math.sqrt(max(0.0, 1.0 - cos_a * cos_a))
+            knee = (hip[0] + L0 * (cos_a * un[0] + sin_a * wv[0]), hip[1] + L0 * (cos_a * un[1] + sin_a * wv[1]),
+                    hip[2] + L0 * (cos_a * un[2] + sin_a * wv[2]))
+            end = (hip[0] + dd * un[0], hip[1] + dd * un[1], hip[2] + dd * un[2])
+            tau = _atan2(-(end[2] - knee[2]), end[1] - knee[1])
+            a = ((tau - foot[F_BE, q]) - ankle_rest + np.pi) / TWO_PI  # _kernels._unwrap's argument, in turns
+            fr = a - np.floor(a)
+            bend = sign * (ankle_rest + fr * TWO_PI - np.pi)
+            slow = ((dd > hi_d) or (dd < lo_d) or (wn <= 1e-6) or (bend < BEND_MARGIN + GUARD_ANGLE)
+                    or (fr < GUARD_ANGLE) or (fr > 1.0 - GUARD_ANGLE))
+            res[q] = np.nan if slow else _need(hip, ankle, lim)
+
+
+@_jin
+def _fore_soa(b, side, Q, m, eo, body, foot, res, sc, L, lat, pole, offs):
+    """The fore chain of ``_probe_foot`` where it takes no repair (the probe's chain has
+    no carpus lock and no shoulder guard, and its IK only tells whether the wrist is in reach):
+    the girdle drop into res, NaN where the scalar chain must work it out (one output array: LLVM
+    did not vectorise the loop writing two rows of one)."""
+    o = (offs[b, 1, side, 0], offs[b, 1, side, 1], offs[b, 1, side, 2])
+    sv = (offs[b, 2, side, 0], offs[b, 2, side, 1], offs[b, 2, side, 2])
+    L1, L2, L3, L4 = L[b, 1, 1], L[b, 1, 2], L[b, 1, 3], L[b, 1, 4]
+    lf, lm = lat[b, 1, side, 0], lat[b, 1, side, 1]
+    s_f, s_m = math.sqrt(max(0.0, 1.0 - lf * lf)), math.sqrt(max(0.0, 1.0 - lm * lm))
+    reach = REACH * (L1 + L2)
+    hi_d, lo_d = reach * (1.0 - GUARD_REL), abs(L1 - L2) * (1.0 + GUARD_REL)
+    swing_rest, k_swing = sc[b, SWING_REST], sc[b, SCAP_SWING]
+    lim = sc[b, LIM_F]
+    so_row = B_SOL + side
+    for seg in range(2):
+        q0, q1, off = (0, m, 0) if seg == 0 else (m, Q, eo)
+        for q in range(q0, q1):
+            p = q + off
+            ct, st = body[B_CT, p], body[B_ST, p]
+            R_tr = (1.0, 0.0, 0.0, 0.0, ct, -st, 0.0, st, ct)
+            spine = (body[B_SPX, p], body[B_SPY, p], body[B_SPZ, p])
+            scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + body[so_row, p])))
+            tip = (foot[F_X, q], foot[F_Y, q], foot[F_Z, q])
+            sa, ca = _sincos(foot[F_AL, q])
+            sb, cb = _sincos(foot[F_BE, q])
+            mcp = _sub(tip, _mul((lf, s_f * ca, -s_f * sa), L4))
+            wrist = _sub(mcp, _mul((lm, s_m * cb, -s_m * sb), L3))
+            v = _mtv(R_tr, _sub(wrist, scap))
+            phi = -k_swing * (_atan2(-v[2], v[1]) - swing_rest)
+            sp, cp = _sincos(phi)
+            R_scap = _mm(R_tr, (1.0, 0.0, 0.0, 0.0, cp, -sp, 0.0, sp, cp))
+            shoulder = _add(scap, _mv(R_scap, sv))
+            dd = _norm(_sub(wrist, shoulder))
+            res[q] = np.nan if (dd > hi_d or dd < lo_d) else _need(shoulder, wrist, lim)
+
+
 # Each kernel twice: serial for one animal (no thread start-up), parallel over animals for
 # batches (numba's prange; ``parallel_over`` animals or more).
 evaluate = _jit(_evaluate)
 probe = _jit(_probe)
 search_beta = _jit(_search_beta)
+vprobe = _jit(_vprobe)
 _par = njit(cache=True, fastmath=False, error_model="numpy", parallel=True)
 
 
@@ -1373,6 +1825,7 @@ def _twin(f):
 evaluate_parallel = _par(_twin(_evaluate))
 probe_parallel = _par(_twin(_probe))
 search_beta_parallel = _par(_twin(_search_beta))
+vprobe_parallel = _par(_twin(_vprobe))
 #: Batches at least this large (animals x frames for evaluate) use the parallel kernels.
 PARALLEL_WORK = 2000
 

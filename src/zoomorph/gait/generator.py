@@ -95,6 +95,9 @@ SHOULDER_GUARD = math.radians(3.0)
 #: Rounds of regula falsi (Illinois) of the shoulder guard's solve (6: the shoulder within 3e-11 rad
 #: of its bound over the guarded frames of random animal 730 at 960 fps; 5 left 4e-6, 3 2e-4).
 GUARD_ITERATIONS = 6
+#: The compiled probe works on each animal's phases as arrays, in SIMD code (``_kernels._vprobe``); False
+#: runs the scalar probe, phase by phase (``_kernels._probe``; the same numbers to rounding, tested).
+VECTOR_PROBE = True
 #: The compiled probe looks at the first half of the cycle only when a walk is mirror-symmetric
 #: (its right legs repeat the left ones half a cycle later; ``_kernels._probe``): half the
 #: probe's work. False probes the whole cycle, as the numpy generator does (tests compare the two).
@@ -1367,7 +1370,11 @@ class WalkGenerator:
         if self._k is not None:
             a, k, A = self.pk, self._k, len(active)
             need, lowest = np.empty((A, 4)), np.empty(A)
-            (k.probe_parallel if A * n >= k.PARALLEL_WORK else k.probe)(
+            if VECTOR_PROBE:
+                run = k.vprobe_parallel if A * n >= k.PARALLEL_WORK else k.vprobe
+            else:
+                run = k.probe_parallel if A * n >= k.PARALLEL_WORK else k.probe
+            run(
                 active, n, MIRROR_PROBE, a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"],
                 a["nx"], a["nc"], a["sx"], a["scc"], a["fx"], a["fc"], a["fk"], need, lowest)
             for li in range(2):

@@ -150,7 +150,7 @@ def test_parallel_kernels_are_parallel_builds_of_their_own():
     """numba's disk cache keys a function by name and line, not by its flags: the parallel
     kernels must carry names of their own, or each process loads whichever build was cached
     first (the batch ran on one thread)."""
-    for name in ("evaluate", "probe", "vprobe", "search_beta"):
+    for name in ("evaluate", "probe", "vprobe", "search_beta", "vsearch_beta"):
         serial, par = getattr(kernels, name), getattr(kernels, name + "_parallel")
         assert par.targetoptions.get("parallel") and not serial.targetoptions.get("parallel")
         assert par.py_func.__qualname__ != serial.py_func.__qualname__
@@ -292,6 +292,51 @@ def test_the_vectorised_probe_lowers_as_the_scalar_one(monkeypatch):
     assert (res[True][0] > 0).sum() > 5
     np.testing.assert_allclose(res[True][0], res[False][0], atol=1e-12)
     np.testing.assert_allclose(res[True][1], res[False][1], atol=1e-12)
+
+
+@pytest.mark.parametrize("fit", [False, True])
+def test_the_vectorised_beta_search_chooses_the_scalar_searchs_keys(fit):
+    """kernels.vsearch_beta (every candidate of a key in one SIMD loop, the scalar checks near a
+    bound) against kernels.search_beta: the same beta at every key of both limbs and sides,
+    to the bit (the keys are candidates: a different choice would be 2.5 deg off)."""
+    space = zm.morphology_space()
+    sks = [zm.animal(n) for n in animal_names()] + [space.sample(1300 + i, temperature=1.4) for i in range(150)]
+    ps = [walk_params(s)[0] for s in sks]
+    ps[0] = ps[0].replace(phase_hind_r=0.45, phase_fore_r=0.8)  # an asymmetric walk: both sides searched
+    gen = WalkGenerator(sks, ps, kernel="numba", fit=fit)
+    a = gen.pk
+    B = len(sks)
+    sel = np.arange(B)
+    rng = np.random.default_rng(5)
+    for limb in (0, 1):
+        for trial in range(2):
+            # the generator's own key phases and angles, and then jittered ones (other chains)
+            wk = np.stack([np.full(B, 0.0), gen.p["duty_factor"]], -1) + (0 if trial == 0 else rng.uniform(0, 0.05, (B, 2)))
+            alpha = rng.uniform(0.5, 1.4, (B, 2))
+            beta0 = rng.uniform(0.6, 1.6, (B, 2))
+            out = {}
+            for name in ("search_beta", "vsearch_beta"):
+                o = np.zeros((B, 2, 2))
+                getattr(kernels, name)(limb, sel, wk, alpha, beta0, G._CANDIDATES, G._BY_OFFSET, a["rest"], a["L"],
+                                       a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"], a["nc"],
+                                       a["sx"], a["scc"], o)
+                out[name] = o
+            np.testing.assert_array_equal(out["vsearch_beta"], out["search_beta"])
+            assert np.any(out["search_beta"] != beta0[:, None, :])  # candidates other than the formula's chosen
+
+
+def test_the_vectorised_beta_search_builds_the_scalar_ones_walk(monkeypatch):
+    space = zm.morphology_space()
+    sks = [space.sample(1700 + i, temperature=1.5) for i in range(60)]
+    ps = [walk_params(s)[0] for s in sks]
+    res = {}
+    for vec in (True, False):
+        monkeypatch.setattr(G, "VECTOR_SEARCH", vec)
+        gen = WalkGenerator(sks, ps, kernel="numba")
+        res[vec] = gen.lowered, {limb: gen._beta[limb].copy() for limb in ("hind", "fore")}
+    np.testing.assert_array_equal(res[True][0], res[False][0])
+    for limb in ("hind", "fore"):
+        np.testing.assert_array_equal(res[True][1][limb], res[False][1][limb])
 
 
 def test_the_mirrored_probe_lowers_as_the_full_one(monkeypatch):

@@ -1802,12 +1802,230 @@ def _fore_soa(b, side, Q, m, eo, body, foot, res, sc, L, lat, pole, offs):
             res[q] = np.nan if (dd > hi_d or dd < lo_d) else _need(shoulder, wrist, lim)
 
 
+
+# =========================================================================== the vectorised beta search
+# generator._search_beta with every candidate of a key in one SIMD loop (:func:`_vsearch_beta`):
+# the scalar search (:func:`_search_beta`) prices the contact key's candidates and then runs
+# the full feasibility checks one candidate at a time (in increasing cost, or for the release
+# key by |offset|) until one passes, about 30-60 chains per animal. Here each key's candidates
+# are lanes: one loop works out every candidate's chain (no repairs: the keys' chains have
+# none), its checks and, at the contact key, its cost, into one value per candidate (the cost
+# or +inf at the contact key, 1.0 or 0.0 at the release key). A candidate within a guard band
+# of a check's bound (reach, bend margins, the arc's convexity, the carpus lock, an unwrap's
+# seam) or whose IK clamps gets NaN and is checked by the scalar code; a contact key whose two
+# best costs lie within 1e-9 (relative) of each other is searched by the scalar code. The chosen
+# candidates are then the scalar search's (tested: every key of random animals the same).
+
+
+@_jin
+def _turn_v(a, b):
+    """_turn with the polynomial atan2."""
+    return _atan2(a[1] * b[2] - a[2] * b[1], a[1] * b[1] + a[2] * b[2])
+
+
+@_jin
+def _unwrap_v(turn, rest):
+    """_unwrap through floor instead of fmod, and the argument's distance (in turns) from the
+    seam where the two can differ by a turn."""
+    a = (turn - rest + np.pi) / TWO_PI
+    fr = a - np.floor(a)
+    return rest + fr * TWO_PI - np.pi, min(fr, 1.0 - fr)
+
+
+@_jin
+def _ik_v(root, target, l1, l2, pole):
+    """_two_bone for a target that is within reach (the caller checks d against dmin / dmax):
+    joint, end, d, |pole across the line|."""
+    v = _sub(target, root)
+    d = _norm(v)
+    n_ = max(d, EPS)
+    un = (v[0] / n_, v[1] / n_, v[2] / n_)
+    pu = _dot(pole, un)
+    wv = (pole[0] - pu * un[0], pole[1] - pu * un[1], pole[2] - pu * un[2])
+    wn = _norm(wv)
+    wv = _mul(wv, 1.0 / max(wn, EPS))
+    cos_a = min(max((l1 * l1 + d * d - l2 * l2) / max(2 * l1 * d, EPS), -1.0), 1.0)
+    sin_a = math.sqrt(max(0.0, 1.0 - cos_a * cos_a))
+    joint = (root[0] + l1 * (cos_a * un[0] + sin_a * wv[0]), root[1] + l1 * (cos_a * un[1] + sin_a * wv[1]),
+             root[2] + l1 * (cos_a * un[2] + sin_a * wv[2]))
+    end = (root[0] + d * un[0], root[1] + d * un[1], root[2] + d * un[2])
+    return joint, end, d, wn
+
+
+@_jin
+def _near(x, bound, band):
+    return abs(x - bound) <= band
+
+
+@_jin
+def _keys_hind_v(b, side, key, C, cand, b0, hip, pl, mtp, tgt, sc, L, lat, val):
+    """The hind key's candidates (generator._search_beta): val[c] the contact cost (+inf where
+    not feasible) or 1.0 / 0.0 (release: feasible or not), NaN where the scalar checks decide."""
+    L0, L1, L2 = L[b, 0, 0], L[b, 0, 1], L[b, 0, 2]
+    lm = lat[b, 0, side, 1]
+    s_m = math.sqrt(max(0.0, 1.0 - lm * lm))
+    lim = sc[b, LIM_H]
+    rb0, rb1, bs0, bs1 = sc[b, RB0], sc[b, RB1], sc[b, BS0], sc[b, BS1]
+    t0, t1 = sc[b, TRI_H0], sc[b, TRI_H1]
+    dmin = abs(L0 - L1)
+    lo_d = dmin * (1.0 + GUARD_REL)
+    lo_b, hi_b = math.radians(1), math.radians(179)
+    for c in range(C):
+        be = b0 + cand[c]
+        sb, cb = _sincos(be)
+        ankle = _sub(mtp, _mul((lm, s_m * cb, -s_m * sb), L2))
+        knee, end, d, wn = _ik_v(hip, ankle, L0, L1, pl)
+        dist = _norm(_sub(end, hip))
+        tk, s0 = _unwrap_v(_turn_v(_sub(knee, hip), _sub(end, knee)), rb0)
+        ta, s1 = _unwrap_v(_turn_v(_sub(end, knee), _sub(mtp, end)), rb1)
+        g0, g1 = tk * bs0, ta * bs1
+        feas = (dist <= lim) and (g0 > BEND_MARGIN) and (g1 > BEND_MARGIN) and (be > lo_b) and (be < hi_b)
+        # Past full reach (d > dmax) the scalar IK clamps the ankle and rehangs the foot; dist (d
+        # here) is then past the reach limit (< dmax) either way: not feasible, for sure.
+        unsure = ((d < lo_d) or (wn <= 1e-6) or _near(dist, lim, GUARD_REL * lim)
+                  or _near(g0, BEND_MARGIN, GUARD_ANGLE) or _near(g1, BEND_MARGIN, GUARD_ANGLE)
+                  or (s0 < GUARD_ANGLE) or (s1 < GUARD_ANGLE))
+        cost = (dist - t0) ** 2 + (_norm(_sub(tgt, end)) - t1) ** 2
+        v = (cost if feas else np.inf) if key == 0 else (1.0 if feas else 0.0)
+        val[c] = np.nan if unsure else v
+
+
+@_jin
+def _keys_fore_v(b, side, key, C, cand, b0, scap, R_tr, mcp, tgt, sc, L, lat, pole, offs, val):
+    """:func:`_keys_hind_v` for a forelimb key (the arc's convexity and the carpus lock too)."""
+    L1, L2, L3 = L[b, 1, 1], L[b, 1, 2], L[b, 1, 3]
+    lm = lat[b, 1, side, 1]
+    s_m = math.sqrt(max(0.0, 1.0 - lm * lm))
+    sv = (offs[b, 2, side, 0], offs[b, 2, side, 1], offs[b, 2, side, 2])
+    pb = (pole[b, 1, side, 0], pole[b, 1, side, 1], pole[b, 1, side, 2])
+    rest_cs = (sc[b, SR_COS], sc[b, SR_SIN])
+    swing_rest, k_swing = sc[b, SWING_REST], sc[b, SCAP_SWING]
+    lim = sc[b, LIM_F]
+    rb2, rb3, bs2, bs3 = sc[b, RB2], sc[b, RB3], sc[b, BS2], sc[b, BS3]
+    rw = sc[b, REST_WRIST]
+    t0, t1 = sc[b, TRI_F0], sc[b, TRI_F1]
+    dmin = abs(L1 - L2)
+    lo_d = dmin * (1.0 + GUARD_REL)
+    lo_b, hi_b = math.radians(1), math.radians(179)
+    tol = math.radians(2.0)
+    fv = _sub(tgt, mcp)
+    for c in range(C):
+        be = b0 + cand[c]
+        sb, cb = _sincos(be)
+        wrist = _sub(mcp, _mul((lm, s_m * cb, -s_m * sb), L3))
+        v = _mtv(R_tr, _sub(wrist, scap))
+        sp, cp = _sincos(-k_swing * (_atan2(-v[2], v[1]) - swing_rest))
+        R_scap = _mm(R_tr, (1.0, 0.0, 0.0, 0.0, cp, -sp, 0.0, sp, cp))
+        sh = _add(scap, _mv(R_scap, sv))
+        el, wr, d, wn = _ik_v(sh, wrist, L1, L2, _arm_pole(R_tr, v, pb, rest_cs))
+        dist = _norm(_sub(wr, sh))
+        ts, s0 = _unwrap_v(_turn_v(_sub(sh, scap), _sub(el, sh)), rb2)
+        e = _sub(wr, el)
+        te, s1 = _unwrap_v(_turn_v(_sub(el, sh), e), rb3)
+        m = _sub(mcp, wr)
+        close = _sub(el, tgt)
+        c0, c1, c2, c3 = _turn_v(e, m), _turn_v(m, fv), _turn_v(fv, close), _turn_v(close, e)
+        convex = ((c0 >= -tol and c1 >= -tol and c2 >= -tol and c3 >= -tol)
+                  or (c0 <= tol and c1 <= tol and c2 <= tol and c3 <= tol))
+        wt, s2 = _unwrap_v(c0, rw)
+        g0, g1 = ts * bs2, te * bs3
+        feas = ((dist <= lim) and (g0 > BEND_MARGIN) and (g1 > BEND_MARGIN) and convex and (wt <= rw + WRIST_LOCK)
+                and (be > lo_b) and (be < hi_b))
+        near_tol = (_near(c0, tol, GUARD_ANGLE) or _near(c0, -tol, GUARD_ANGLE) or _near(c1, tol, GUARD_ANGLE)
+                    or _near(c1, -tol, GUARD_ANGLE) or _near(c2, tol, GUARD_ANGLE) or _near(c2, -tol, GUARD_ANGLE)
+                    or _near(c3, tol, GUARD_ANGLE) or _near(c3, -tol, GUARD_ANGLE))
+        unsure = ((d < lo_d) or (wn <= 1e-6) or _near(dist, lim, GUARD_REL * lim)  # d > dmax: as the hind's
+                  or _near(g0, BEND_MARGIN, GUARD_ANGLE) or _near(g1, BEND_MARGIN, GUARD_ANGLE) or near_tol
+                  or _near(wt, rw + WRIST_LOCK, GUARD_ANGLE) or (s0 < GUARD_ANGLE) or (s1 < GUARD_ANGLE)
+                  or (s2 < GUARD_ANGLE))
+        cost = (_norm(_sub(wr, scap)) - t0) ** 2 + (_norm(_sub(tgt, wr)) - t1) ** 2
+        v = (cost if feas else np.inf) if key == 0 else (1.0 if feas else 0.0)
+        val[c] = np.nan if unsure else v
+
+
+def _vsearch_beta(limb, sel, wk, alpha, beta0, cand, order, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, out):
+    """:func:`_search_beta` (same arguments, the same keys), each key's candidates in one SIMD
+    loop (:func:`_keys_hind_v`, :func:`_keys_fore_v`)."""
+    for i in prange(sel.shape[0]):
+        _vsearch_beta_animal(sel[i], limb, wk, alpha, beta0, cand, order, rest, L, lat, pole, offs, sc, bx, bc, nx, nc,
+                             sx, scc, out)
+
+
+@_jit
+def _vsearch_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx,
+                         scc, out):
+    """Animal b's keys of :func:`_vsearch_beta`."""
+    rest, L, lat, pole, offs, sc = (_borrowed(rest), _borrowed(L), _borrowed(lat), _borrowed(pole), _borrowed(offs),
+                                    _borrowed(sc))
+    bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
+    C = cand.shape[0]
+    val = np.empty(C)
+    cost = np.empty(C)
+    sides = 1 if _half_cycle(b, sc) else 2
+    for side in range(sides):
+        for key in range(2):
+            u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk[b, key], 1.0)
+            sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+            so = so_l if side == 0 else so_r
+            tgt, _, _ = _target(b, limb, side, wk[b, key], sc, offs)
+            al = alpha[b, key]
+            b0 = beta0[b, key]
+            top, base = _contact_base(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, L, lat, offs)
+            if limb == 0:
+                _keys_hind_v(b, side, key, C, cand, b0, top, _mv(R_pe, _v3(pole, b, 0, side)), base, tgt, sc, L, lat,
+                             val)
+            else:
+                _keys_fore_v(b, side, key, C, cand, b0, top, R_tr, base, tgt, sc, L, lat, pole, offs, val)
+            for c in range(C):  # the candidates near a bound: the scalar checks
+                if not val[c] == val[c]:
+                    be = b0 + cand[c]
+                    ok = _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs)
+                    if key == 1:
+                        val[c] = 1.0 if ok else 0.0
+                    else:
+                        val[c] = _contact_cost(b, limb, side, top, base, R_tr, tgt, be, sc, L, lat, offs) if ok else np.inf
+            chosen = b0
+            if key == 1:
+                for c in order:
+                    if val[c] > 0.0:
+                        chosen = b0 + cand[c]
+                        break
+            else:
+                best, second, cb = np.inf, np.inf, -1
+                for c in range(C):
+                    if val[c] < best:
+                        best, second, cb = val[c], best, c
+                    elif val[c] < second:
+                        second = val[c]
+                if cb >= 0 and not (second - best <= 1e-9 * best):
+                    chosen = b0 + cand[cb]
+                elif cb >= 0:  # two costs too close to tell apart here: the scalar search's order
+                    for c in range(C):
+                        cost[c] = _contact_cost(b, limb, side, top, base, R_tr, tgt, b0 + cand[c], sc, L, lat, offs)
+                    for _ in range(C):
+                        best, c = np.inf, -1
+                        for cc in range(C):
+                            if cost[cc] < best:
+                                best, c = cost[cc], cc
+                        if c < 0:
+                            break
+                        be = b0 + cand[c]
+                        if _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
+                            chosen = be
+                            break
+                        cost[c] = np.inf
+            out[b, side, key] = chosen
+    if sides == 1:
+        out[b, 1, 0], out[b, 1, 1] = out[b, 0, 0], out[b, 0, 1]
+
+
 # Each kernel twice: serial for one animal (no thread start-up), parallel over animals for
 # batches (numba's prange; ``parallel_over`` animals or more).
 evaluate = _jit(_evaluate)
 probe = _jit(_probe)
 search_beta = _jit(_search_beta)
 vprobe = _jit(_vprobe)
+vsearch_beta = _jit(_vsearch_beta)
 _par = njit(cache=True, fastmath=False, error_model="numpy", parallel=True)
 
 
@@ -1826,6 +2044,7 @@ evaluate_parallel = _par(_twin(_evaluate))
 probe_parallel = _par(_twin(_probe))
 search_beta_parallel = _par(_twin(_search_beta))
 vprobe_parallel = _par(_twin(_vprobe))
+vsearch_beta_parallel = _par(_twin(_vsearch_beta))
 #: Batches at least this large (animals x frames for evaluate) use the parallel kernels.
 PARALLEL_WORK = 2000
 

@@ -98,6 +98,9 @@ GUARD_ITERATIONS = 6
 #: The compiled probe works on each animal's phases as arrays, in SIMD code (``_kernels._vprobe``); False
 #: runs the scalar probe, phase by phase (``_kernels._probe``; the same numbers to rounding, tested).
 VECTOR_PROBE = True
+#: The compiled beta search works out every candidate of a key in one SIMD loop
+#: (``_kernels._vsearch_beta``); False runs the scalar search (the same keys, tested).
+VECTOR_SEARCH = True
 #: The compiled probe looks at the first half of the cycle only when a walk is mirror-symmetric
 #: (its right legs repeat the left ones half a cycle later; ``_kernels._probe``): half the
 #: probe's work. False probes the whole cycle, as the numpy generator does (tests compare the two).
@@ -1229,7 +1232,11 @@ class WalkGenerator:
             out = self._beta[limb]
             a = self.pk
             k = self._k
-            (k.search_beta_parallel if self._sel.size * 250 >= k.PARALLEL_WORK else k.search_beta)(0 if limb == "hind" else 1, self._sel, np.ascontiguousarray(wk, float),
+            if VECTOR_SEARCH:
+                run = k.vsearch_beta_parallel if self._sel.size * 250 >= k.PARALLEL_WORK else k.vsearch_beta
+            else:
+                run = k.search_beta_parallel if self._sel.size * 250 >= k.PARALLEL_WORK else k.search_beta
+            run(0 if limb == "hind" else 1, self._sel, np.ascontiguousarray(wk, float),
                                 np.ascontiguousarray(alpha, float), np.ascontiguousarray(beta0, float), _CANDIDATES, _BY_OFFSET,
                                 a["rest"], a["L"], a["lat"], a["pole"], a["offs"], a["sc"], a["bx"], a["bc"], a["nx"],
                                 a["nc"], a["sx"], a["scc"], out)

@@ -948,6 +948,111 @@ def _rotations(b, f0, n, frames, P, Rw, Q, D, q_local, t_moving):
             t_moving[b, f, m, 2] = Rw[rp, 2, i] * vx + Rw[rp, 5, i] * vy + Rw[rp, 8, i] * vz
 
 
+# =========================================================================== leg chains over a block
+# Rows of the pose kernel's chain inputs IN (N_IN * FB,), row k at k * FB (a constant stride:
+# with runtime row strides LLVM would not vectorise the chain loops, "too many memory checks
+# needed"): sacrum, pelvis rotation (row-major),
+# spine, the trunk pitch's cos and sin, the scapula offsets (l, r), then per foot (FEET order,
+# NI rows each) its tip target, alpha, beta, local phase and carpus lock strength.
+I_SAC, I_RPE, I_SP, I_CT, I_ST, I_SO, I_FEET = 0, 3, 12, 15, 16, 17, 19
+NI = 7
+N_IN = I_FEET + 4 * NI
+#: Rows of the chains' results CH: the chain's points (hind: hip, knee, ankle, mtp, toe; fore:
+#: scapula_end, shoulder, elbow, wrist, mcp, fingertip) and (fore) the scapula's rotation.
+N_CH = 27
+
+
+@_jin
+def _hind_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs):
+    """The hind chain (:func:`_hind_chain` of the pose kernel) at the block's n frames where it
+    takes its common case: within the reach less the soft zone (no easing, no repair), the hock
+    clear of its bend margin, the IK within reach. Its points into CH; CH[0] NaN at the frames
+    left to the scalar chain (within a guard band of any of those bounds)."""
+    oh = (offs[b, 0, side, 0], offs[b, 0, side, 1], offs[b, 0, side, 2])
+    p0 = (pole[b, 0, side, 0], pole[b, 0, side, 1], pole[b, 0, side, 2])
+    L0, L1, L2, L3 = L[b, 0, 0], L[b, 0, 1], L[b, 0, 2], L[b, 0, 3]
+    lt, lm = lat[b, 0, side, 0], lat[b, 0, side, 1]
+    s_t, s_m = math.sqrt(max(0.0, 1.0 - lt * lt)), math.sqrt(max(0.0, 1.0 - lm * lm))
+    reach = REACH * (L0 + L1)
+    hi_d = (reach - sc[b, SOFT_H]) * (1.0 - GUARD_REL)
+    lo_d = abs(L0 - L1) * (1.0 + GUARD_REL)
+    ankle_rest = sc[b, RB1]
+    sign = 1.0 if ankle_rest >= 0 else -1.0
+    for i in range(n):
+        sac = (IN[(I_SAC) * FB + i], IN[(I_SAC + 1) * FB + i], IN[(I_SAC + 2) * FB + i])
+        R_pe = (IN[(I_RPE) * FB + i], IN[(I_RPE + 1) * FB + i], IN[(I_RPE + 2) * FB + i], IN[(I_RPE + 3) * FB + i], IN[(I_RPE + 4) * FB + i],
+                IN[(I_RPE + 5) * FB + i], IN[(I_RPE + 6) * FB + i], IN[(I_RPE + 7) * FB + i], IN[(I_RPE + 8) * FB + i])
+        hip = _add(sac, _mv(R_pe, oh))
+        pl = _mv(R_pe, p0)
+        toe = (IN[(r) * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
+        beta = IN[(r + 4) * FB + i]
+        sa, ca = _sincos(IN[(r + 3) * FB + i])
+        sb, cb = _sincos(beta)
+        mtp = _sub(toe, _mul((lt, s_t * ca, -s_t * sa), L3))
+        ankle = _sub(mtp, _mul((lm, s_m * cb, -s_m * sb), L2))
+        knee, end, d, wn = _ik_v(hip, ankle, L0, L1, pl)
+        bend, seam = _unwrap_v(_atan2(-(end[2] - knee[2]), end[1] - knee[1]) - beta, ankle_rest)
+        slow = ((d > hi_d) or (d < lo_d) or (wn <= 1e-6) or (sign * bend < BEND_MARGIN + GUARD_ANGLE)
+                or (seam < GUARD_ANGLE))
+        CH[(0) * FB + i] = np.nan if slow else hip[0]
+        CH[(1) * FB + i], CH[(2) * FB + i] = hip[1], hip[2]
+        CH[(3) * FB + i], CH[(4) * FB + i], CH[(5) * FB + i] = knee
+        CH[(6) * FB + i], CH[(7) * FB + i], CH[(8) * FB + i] = end
+        CH[(9) * FB + i], CH[(10) * FB + i], CH[(11) * FB + i] = mtp
+        CH[(12) * FB + i], CH[(13) * FB + i], CH[(14) * FB + i] = toe
+
+
+@_jin
+def _fore_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs):
+    """:func:`_hind_block` for a forelimb (:func:`_fore_chain`): its common case also has no
+    carpus lock at work (no lock, or a carpus that does not flex against the digit) and the
+    shoulder clear of the guard's test; the scapula's rotation into CH[18:27]."""
+    o = (offs[b, 1, side, 0], offs[b, 1, side, 1], offs[b, 1, side, 2])
+    sv = (offs[b, 2, side, 0], offs[b, 2, side, 1], offs[b, 2, side, 2])
+    pb = (pole[b, 1, side, 0], pole[b, 1, side, 1], pole[b, 1, side, 2])
+    L1, L2, L3, L4 = L[b, 1, 1], L[b, 1, 2], L[b, 1, 3], L[b, 1, 4]
+    lf, lm = lat[b, 1, side, 0], lat[b, 1, side, 1]
+    s_f, s_m = math.sqrt(max(0.0, 1.0 - lf * lf)), math.sqrt(max(0.0, 1.0 - lm * lm))
+    rest_cs = (sc[b, SR_COS], sc[b, SR_SIN])
+    swing_rest, k_swing = sc[b, SWING_REST], sc[b, SCAP_SWING]
+    reach = REACH * (L1 + L2)
+    hi_d = (reach - sc[b, SOFT_F]) * (1.0 - GUARD_REL)
+    lo_d = abs(L1 - L2) * (1.0 + GUARD_REL)
+    for i in range(n):
+        ct, st = IN[(I_CT) * FB + i], IN[(I_ST) * FB + i]
+        R_tr = (1.0, 0.0, 0.0, 0.0, ct, -st, 0.0, st, ct)
+        spine = (IN[(I_SP) * FB + i], IN[(I_SP + 1) * FB + i], IN[(I_SP + 2) * FB + i])
+        scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + IN[(I_SO + side) * FB + i])))
+        tip = (IN[(r) * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
+        sa, ca = _sincos(IN[(r + 3) * FB + i])
+        sb, cb = _sincos(IN[(r + 4) * FB + i])
+        mcp = _sub(tip, _mul((lf, s_f * ca, -s_f * sa), L4))
+        wrist = _sub(mcp, _mul((lm, s_m * cb, -s_m * sb), L3))
+        v = _mtv(R_tr, _sub(wrist, scap))
+        sp, cp = _sincos(-k_swing * (_atan2(-v[2], v[1]) - swing_rest))
+        R_scap = _mm(R_tr, (1.0, 0.0, 0.0, 0.0, cp, -sp, 0.0, sp, cp))
+        sh = _add(scap, _mv(R_scap, sv))
+        el, en, d, wn = _ik_v(sh, wrist, L1, L2, _arm_pole(R_tr, v, pb, rest_cs))
+        # the carpus lock's own test (_carpus_lock returns the chain unchanged where it fails)
+        x1, x2 = _cross_yz(_sub(en, el), _sub(mcp, en)), _cross_yz(_sub(mcp, en), _sub(tip, mcp))
+        lock = (IN[(r + 6) * FB + i] > 0.0) and (x1 < GUARD_CROSS) and (x2 > -GUARD_CROSS)
+        # the shoulder guard's test (_near_straight), with a band
+        a, w_ = _sub(sh, scap), _sub(wrist, sh)
+        dt = a[1] * w_[1] + a[2] * w_[2]
+        guard = (dt > -GUARD_CROSS) and (_cross_yz(a, w_) > -TAN_GUARD * dt - GUARD_CROSS)
+        slow = (d > hi_d) or (d < lo_d) or (wn <= 1e-6) or lock or guard
+        CH[(0) * FB + i] = np.nan if slow else scap[0]
+        CH[(1) * FB + i], CH[(2) * FB + i] = scap[1], scap[2]
+        CH[(3) * FB + i], CH[(4) * FB + i], CH[(5) * FB + i] = sh
+        CH[(6) * FB + i], CH[(7) * FB + i], CH[(8) * FB + i] = el
+        CH[(9) * FB + i], CH[(10) * FB + i], CH[(11) * FB + i] = en
+        CH[(12) * FB + i], CH[(13) * FB + i], CH[(14) * FB + i] = mcp
+        CH[(15) * FB + i], CH[(16) * FB + i], CH[(17) * FB + i] = tip
+        CH[18 * FB + i], CH[19 * FB + i], CH[20 * FB + i] = R_scap[0], R_scap[1], R_scap[2]
+        CH[21 * FB + i], CH[22 * FB + i], CH[23 * FB + i] = R_scap[3], R_scap[4], R_scap[5]
+        CH[24 * FB + i], CH[25 * FB + i], CH[26 * FB + i] = R_scap[6], R_scap[7], R_scap[8]
+
+
 # =========================================================================== kernels
 def _evaluate(t, travel, mirror, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
              pos, q_local, t_moving, contacts, targets, reachable, pivot):
@@ -961,24 +1066,26 @@ def _evaluate(t, travel, mirror, rest, frames, L, lat, pole, offs, sc, bx, bc, n
     for b in prange(t.shape[0]):
         _evaluate_animal(b, t, travel, mirror, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
                          pos, q_local, t_moving, contacts, targets, reachable, pivot, np.empty((J, 3, FB)),
-                         np.empty((J, 9, FB)), np.empty((J, 4, FB)), np.empty(FB))
+                         np.empty((J, 9, FB)), np.empty((J, 4, FB)), np.empty(FB), np.empty(N_IN * FB),
+                         np.empty(N_CH * FB))
 
 
 @_jit
 def _evaluate_animal(b, t, travel, mirror, rest, frames, L, lat, pole, offs, sc, bx, bc, nx, nc, sx, scc, fx, fc, fk,
-                     pos, q_local, t_moving, contacts, targets, reachable, pivot, P, Rw, Q, D):
+                     pos, q_local, t_moving, contacts, targets, reachable, pivot, P, Rw, Q, D, IN, CH):
     """Animal b's frames of :func:`_evaluate`, FB frames at a time: the body and the leg chains
     frame by frame (branchy, scalar), then the bone rotations, quaternions and local transforms
     of the block joint by joint, across its frames (:func:`_rotations`). P (J, 3, FB), Rw
     (J, 9, FB), Q (J, 4, FB), D (FB,): the caller's scratch (so that borrowing it here is safe)
     for the block's world positions before travel, world rotations (row-major), world
-    quaternions and travel."""
+    quaternions and travel; IN (N_IN * FB,) and CH (N_CH * FB,) for the leg chains' inputs and
+    results, row k at k * FB (:func:`_hind_block`)."""
     rest, frames, L, lat, pole, offs, sc = (_borrowed(rest), _borrowed(frames), _borrowed(L), _borrowed(lat),
                                             _borrowed(pole), _borrowed(offs), _borrowed(sc))
     bx, bc, nx, nc, sx, scc = _borrowed(bx), _borrowed(bc), _borrowed(nx), _borrowed(nc), _borrowed(sx), _borrowed(scc)
     fx, fc, fk, pos, targets = _borrowed(fx), _borrowed(fc), _borrowed(fk), _borrowed(pos), _borrowed(targets)
     q_local, t_moving = _borrowed(q_local), _borrowed(t_moving)
-    P, Rw, Q, D = _borrowed(P), _borrowed(Rw), _borrowed(Q), _borrowed(D)
+    P, Rw, Q, D, IN, CH = _borrowed(P), _borrowed(Rw), _borrowed(Q), _borrowed(D), _borrowed(IN), _borrowed(CH)
     F = t.shape[1]
     I3 = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     d = sc[b, DUTY]
@@ -1019,6 +1126,14 @@ def _evaluate_animal(b, t, travel, mirror, rest, frames, L, lat, pole, offs, sc,
             _putR(Rw, J_PELVIS, i, R_pe)
             _putR(Rw, J_NECK, i, R_neck)
             _putR(Rw, J_HEAD, i, R_head)
+            # The leg chains' inputs, for the block's chain loops below (_hind_block, _fore_block).
+            IN[(I_SAC) * FB + i], IN[(I_SAC + 1) * FB + i], IN[(I_SAC + 2) * FB + i] = sac
+            IN[I_RPE * FB + i], IN[(I_RPE + 1) * FB + i], IN[(I_RPE + 2) * FB + i] = R_pe[0], R_pe[1], R_pe[2]
+            IN[(I_RPE + 3) * FB + i], IN[(I_RPE + 4) * FB + i], IN[(I_RPE + 5) * FB + i] = R_pe[3], R_pe[4], R_pe[5]
+            IN[(I_RPE + 6) * FB + i], IN[(I_RPE + 7) * FB + i], IN[(I_RPE + 8) * FB + i] = R_pe[6], R_pe[7], R_pe[8]
+            IN[(I_SP) * FB + i], IN[(I_SP + 1) * FB + i], IN[(I_SP + 2) * FB + i] = spine
+            IN[(I_CT) * FB + i], IN[(I_ST) * FB + i] = R_tr[4], R_tr[7]
+            IN[(I_SO) * FB + i], IN[(I_SO + 1) * FB + i] = so_l, so_r
             for limb in range(2):
                 for side in range(2):
                     foot = 2 * limb + side
@@ -1026,24 +1141,55 @@ def _evaluate_animal(b, t, travel, mirror, rest, frames, L, lat, pole, offs, sc,
                     contacts[b, f, foot] = w < d
                     targets[b, f, foot, 0], targets[b, f, foot, 1], targets[b, f, foot, 2] = tgt[0], tgt[1] + dy, tgt[2]
                     pivot[b, f, foot] = pv
-                    soft = sc[b, SOFT_H + limb]
-                    if limb == 0:
-                        hip, knee, ankle, mtp, toe, _, ok, _ = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L,
-                                                                          lat, pole, offs, True, soft, w, d)
-                        pts = (hip, knee, ankle, mtp, toe)
-                        for k in range(5):
-                            _putP(pos, P, b, f, i, HIND_IDX[side, k], pts[k], dy)
-                    else:
-                        so = so_l if side == 0 else so_r
-                        lk = _carpus_strength(w, d, flat, k_in[side], k_out[side])
-                        scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha,
-                                                                              beta, sc, L, lat, pole, offs, True,
-                                                                              soft, w, d, lk, True)
-                        pts = (scap, sh, el, wr, mc, tp)
-                        for k in range(6):
-                            _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)
-                        _putR(Rw, FORE_IDX[side, 0], i, R_scap)
-                    reachable[b, f, foot] = ok
+                    r = I_FEET + NI * foot
+                    IN[(r) * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i] = tgt
+                    IN[(r + 3) * FB + i], IN[(r + 4) * FB + i], IN[(r + 5) * FB + i] = alpha, beta, w
+                    IN[(r + 6) * FB + i] = _carpus_strength(w, d, flat, k_in[side], k_out[side]) if limb == 1 else 0.0
+        # The leg chains: the common case of every frame in one SIMD loop per leg, then the
+        # frames it leaves (NaN) by the scalar chain, from the same inputs.
+        for foot in range(4):
+            limb, side = foot // 2, foot % 2
+            r = I_FEET + NI * foot
+            soft = sc[b, SOFT_H + limb]
+            if limb == 0:
+                _hind_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs)
+            else:
+                _fore_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs)
+            for i in range(n):
+                f = f0 + i
+                dy = D[i]
+                if CH[(0) * FB + i] == CH[(0) * FB + i]:
+                    for k in range(5 + limb):
+                        _putP(pos, P, b, f, i, HIND_IDX[side, k] if limb == 0 else FORE_IDX[side, k],
+                              (CH[(3 * k) * FB + i], CH[(3 * k + 1) * FB + i], CH[(3 * k + 2) * FB + i]), dy)
+                    if limb == 1:
+                        for c in range(9):
+                            Rw[FORE_IDX[side, 0], c, i] = CH[(18 + c) * FB + i]
+                    reachable[b, f, foot] = True
+                    continue
+                tgt = (IN[(r) * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
+                alpha, beta, w = IN[(r + 3) * FB + i], IN[(r + 4) * FB + i], IN[(r + 5) * FB + i]
+                if limb == 0:
+                    sac = (IN[(I_SAC) * FB + i], IN[(I_SAC + 1) * FB + i], IN[(I_SAC + 2) * FB + i])
+                    R_pe = (IN[(I_RPE) * FB + i], IN[(I_RPE + 1) * FB + i], IN[(I_RPE + 2) * FB + i], IN[(I_RPE + 3) * FB + i], IN[(I_RPE + 4) * FB + i],
+                            IN[(I_RPE + 5) * FB + i], IN[(I_RPE + 6) * FB + i], IN[(I_RPE + 7) * FB + i], IN[(I_RPE + 8) * FB + i])
+                    hip, knee, ankle, mtp, toe, _, ok, _ = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L,
+                                                                      lat, pole, offs, True, soft, w, d)
+                    pts = (hip, knee, ankle, mtp, toe)
+                    for k in range(5):
+                        _putP(pos, P, b, f, i, HIND_IDX[side, k], pts[k], dy)
+                else:
+                    spine = (IN[(I_SP) * FB + i], IN[(I_SP + 1) * FB + i], IN[(I_SP + 2) * FB + i])
+                    ct, st = IN[(I_CT) * FB + i], IN[(I_ST) * FB + i]
+                    R_tr = (1.0, 0.0, 0.0, 0.0, ct, -st, 0.0, st, ct)
+                    scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, IN[(I_SO + side) * FB + i],
+                                                                          tgt, alpha, beta, sc, L, lat, pole, offs,
+                                                                          True, soft, w, d, IN[(r + 6) * FB + i], True)
+                    pts = (scap, sh, el, wr, mc, tp)
+                    for k in range(6):
+                        _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)
+                    _putR(Rw, FORE_IDX[side, 0], i, R_scap)
+                reachable[b, f, foot] = ok
         _rotations(b, f0, n, frames, P, Rw, Q, D, q_local, t_moving)
     if half:
         _mirror_half(b, H, t, travel, sc, offs, pos, q_local, t_moving, contacts, targets, reachable, pivot)
@@ -1393,6 +1539,8 @@ TWO_PI = 2 * math.pi
 #: its bend margin or its unwrap's seam, is left to the scalar chain.
 GUARD_REL = 1e-9
 GUARD_ANGLE = 1e-9
+#: ... and a cross or dot product of two limb bones (m**2) this close to its test's bound.
+GUARD_CROSS = 1e-12
 
 
 @_jin

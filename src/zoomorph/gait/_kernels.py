@@ -11,7 +11,11 @@ The pose kernel works on blocks of FB frames of one animal. The body and the leg
 branches, go frame by frame; the bone rotations, quaternions and local transforms then go joint
 by joint across the block's frames, from (J, ., FB) scratch arrays, as straight-line arithmetic
 that LLVM turns into SIMD code (the same numbers to the bit; bone rotation and quaternion
-about 3x faster than frame by frame).
+about 3x faster than frame by frame). Each leg chain then runs over the block's frames as one
+SIMD loop of its common case (:func:`_hind_block`, :func:`_fore_block`), the scalar chain
+taking the frames near a bound; the probe (:func:`_vprobe`) and the beta search
+(:func:`_vsearch_beta`) are laid out the same way over an animal's phases and a key's
+candidates, with polynomial sine, cosine and arctangent (:func:`_sincos`, :func:`_atan2`).
 
 Array layout handed in by :meth:`WalkGenerator._pack` (B animals, J rig joints, S = 2 sides,
 limb 0 = hind, 1 = fore):

@@ -311,7 +311,9 @@ def test_the_vectorised_beta_search_chooses_the_scalar_searchs_keys(fit):
     for limb in (0, 1):
         for trial in range(2):
             # the generator's own key phases and angles, and then jittered ones (other chains)
-            wk = np.stack([np.full(B, 0.0), gen.p["duty_factor"]], -1) + (0 if trial == 0 else rng.uniform(0, 0.05, (B, 2)))
+            wk = np.stack([np.full(B, 0.0), gen.p["duty_factor"]], -1)
+            if trial:
+                wk = wk + rng.uniform(0, 0.05, (B, 2))
             alpha = rng.uniform(0.5, 1.4, (B, 2))
             beta0 = rng.uniform(0.6, 1.6, (B, 2))
             out = {}

@@ -967,6 +967,13 @@ N_CH = 27
 
 
 @_jin
+def _rows9(a, r, i):
+    """Rows r..r+8 of the block array a (rows at a stride of FB) at frame i, as a 9-tuple."""
+    return (a[r * FB + i], a[(r + 1) * FB + i], a[(r + 2) * FB + i], a[(r + 3) * FB + i], a[(r + 4) * FB + i],
+            a[(r + 5) * FB + i], a[(r + 6) * FB + i], a[(r + 7) * FB + i], a[(r + 8) * FB + i])
+
+
+@_jin
 def _hind_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs):
     """The hind chain (:func:`_hind_chain` of the pose kernel) at the block's n frames where it
     takes its common case: within the reach less the soft zone (no easing, no repair), the hock
@@ -983,12 +990,11 @@ def _hind_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs):
     ankle_rest = sc[b, RB1]
     sign = 1.0 if ankle_rest >= 0 else -1.0
     for i in range(n):
-        sac = (IN[(I_SAC) * FB + i], IN[(I_SAC + 1) * FB + i], IN[(I_SAC + 2) * FB + i])
-        R_pe = (IN[(I_RPE) * FB + i], IN[(I_RPE + 1) * FB + i], IN[(I_RPE + 2) * FB + i], IN[(I_RPE + 3) * FB + i], IN[(I_RPE + 4) * FB + i],
-                IN[(I_RPE + 5) * FB + i], IN[(I_RPE + 6) * FB + i], IN[(I_RPE + 7) * FB + i], IN[(I_RPE + 8) * FB + i])
+        sac = (IN[I_SAC * FB + i], IN[(I_SAC + 1) * FB + i], IN[(I_SAC + 2) * FB + i])
+        R_pe = _rows9(IN, I_RPE, i)
         hip = _add(sac, _mv(R_pe, oh))
         pl = _mv(R_pe, p0)
-        toe = (IN[(r) * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
+        toe = (IN[r * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
         beta = IN[(r + 4) * FB + i]
         sa, ca = _sincos(IN[(r + 3) * FB + i])
         sb, cb = _sincos(beta)
@@ -998,12 +1004,12 @@ def _hind_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs):
         bend, seam = _unwrap_v(_atan2(-(end[2] - knee[2]), end[1] - knee[1]) - beta, ankle_rest)
         slow = ((d > hi_d) or (d < lo_d) or (wn <= 1e-6) or (sign * bend < BEND_MARGIN + GUARD_ANGLE)
                 or (seam < GUARD_ANGLE))
-        CH[(0) * FB + i] = np.nan if slow else hip[0]
-        CH[(1) * FB + i], CH[(2) * FB + i] = hip[1], hip[2]
-        CH[(3) * FB + i], CH[(4) * FB + i], CH[(5) * FB + i] = knee
-        CH[(6) * FB + i], CH[(7) * FB + i], CH[(8) * FB + i] = end
-        CH[(9) * FB + i], CH[(10) * FB + i], CH[(11) * FB + i] = mtp
-        CH[(12) * FB + i], CH[(13) * FB + i], CH[(14) * FB + i] = toe
+        CH[0 * FB + i] = np.nan if slow else hip[0]
+        CH[1 * FB + i], CH[2 * FB + i] = hip[1], hip[2]
+        CH[3 * FB + i], CH[4 * FB + i], CH[5 * FB + i] = knee
+        CH[6 * FB + i], CH[7 * FB + i], CH[8 * FB + i] = end
+        CH[9 * FB + i], CH[10 * FB + i], CH[11 * FB + i] = mtp
+        CH[12 * FB + i], CH[13 * FB + i], CH[14 * FB + i] = toe
 
 
 @_jin
@@ -1023,11 +1029,11 @@ def _fore_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs):
     hi_d = (reach - sc[b, SOFT_F]) * (1.0 - GUARD_REL)
     lo_d = abs(L1 - L2) * (1.0 + GUARD_REL)
     for i in range(n):
-        ct, st = IN[(I_CT) * FB + i], IN[(I_ST) * FB + i]
+        ct, st = IN[I_CT * FB + i], IN[I_ST * FB + i]
         R_tr = (1.0, 0.0, 0.0, 0.0, ct, -st, 0.0, st, ct)
-        spine = (IN[(I_SP) * FB + i], IN[(I_SP + 1) * FB + i], IN[(I_SP + 2) * FB + i])
+        spine = (IN[I_SP * FB + i], IN[(I_SP + 1) * FB + i], IN[(I_SP + 2) * FB + i])
         scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + IN[(I_SO + side) * FB + i])))
-        tip = (IN[(r) * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
+        tip = (IN[r * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
         sa, ca = _sincos(IN[(r + 3) * FB + i])
         sb, cb = _sincos(IN[(r + 4) * FB + i])
         mcp = _sub(tip, _mul((lf, s_f * ca, -s_f * sa), L4))
@@ -1045,13 +1051,13 @@ def _fore_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs):
         dt = a[1] * w_[1] + a[2] * w_[2]
         guard = (dt > -GUARD_CROSS) and (_cross_yz(a, w_) > -TAN_GUARD * dt - GUARD_CROSS)
         slow = (d > hi_d) or (d < lo_d) or (wn <= 1e-6) or lock or guard
-        CH[(0) * FB + i] = np.nan if slow else scap[0]
-        CH[(1) * FB + i], CH[(2) * FB + i] = scap[1], scap[2]
-        CH[(3) * FB + i], CH[(4) * FB + i], CH[(5) * FB + i] = sh
-        CH[(6) * FB + i], CH[(7) * FB + i], CH[(8) * FB + i] = el
-        CH[(9) * FB + i], CH[(10) * FB + i], CH[(11) * FB + i] = en
-        CH[(12) * FB + i], CH[(13) * FB + i], CH[(14) * FB + i] = mcp
-        CH[(15) * FB + i], CH[(16) * FB + i], CH[(17) * FB + i] = tip
+        CH[0 * FB + i] = np.nan if slow else scap[0]
+        CH[1 * FB + i], CH[2 * FB + i] = scap[1], scap[2]
+        CH[3 * FB + i], CH[4 * FB + i], CH[5 * FB + i] = sh
+        CH[6 * FB + i], CH[7 * FB + i], CH[8 * FB + i] = el
+        CH[9 * FB + i], CH[10 * FB + i], CH[11 * FB + i] = en
+        CH[12 * FB + i], CH[13 * FB + i], CH[14 * FB + i] = mcp
+        CH[15 * FB + i], CH[16 * FB + i], CH[17 * FB + i] = tip
         CH[18 * FB + i], CH[19 * FB + i], CH[20 * FB + i] = R_scap[0], R_scap[1], R_scap[2]
         CH[21 * FB + i], CH[22 * FB + i], CH[23 * FB + i] = R_scap[3], R_scap[4], R_scap[5]
         CH[24 * FB + i], CH[25 * FB + i], CH[26 * FB + i] = R_scap[6], R_scap[7], R_scap[8]
@@ -1131,13 +1137,13 @@ def _evaluate_animal(b, t, travel, mirror, rest, frames, L, lat, pole, offs, sc,
             _putR(Rw, J_NECK, i, R_neck)
             _putR(Rw, J_HEAD, i, R_head)
             # The leg chains' inputs, for the block's chain loops below (_hind_block, _fore_block).
-            IN[(I_SAC) * FB + i], IN[(I_SAC + 1) * FB + i], IN[(I_SAC + 2) * FB + i] = sac
+            IN[I_SAC * FB + i], IN[(I_SAC + 1) * FB + i], IN[(I_SAC + 2) * FB + i] = sac
             IN[I_RPE * FB + i], IN[(I_RPE + 1) * FB + i], IN[(I_RPE + 2) * FB + i] = R_pe[0], R_pe[1], R_pe[2]
             IN[(I_RPE + 3) * FB + i], IN[(I_RPE + 4) * FB + i], IN[(I_RPE + 5) * FB + i] = R_pe[3], R_pe[4], R_pe[5]
             IN[(I_RPE + 6) * FB + i], IN[(I_RPE + 7) * FB + i], IN[(I_RPE + 8) * FB + i] = R_pe[6], R_pe[7], R_pe[8]
-            IN[(I_SP) * FB + i], IN[(I_SP + 1) * FB + i], IN[(I_SP + 2) * FB + i] = spine
-            IN[(I_CT) * FB + i], IN[(I_ST) * FB + i] = R_tr[4], R_tr[7]
-            IN[(I_SO) * FB + i], IN[(I_SO + 1) * FB + i] = so_l, so_r
+            IN[I_SP * FB + i], IN[(I_SP + 1) * FB + i], IN[(I_SP + 2) * FB + i] = spine
+            IN[I_CT * FB + i], IN[I_ST * FB + i] = R_tr[4], R_tr[7]
+            IN[I_SO * FB + i], IN[(I_SO + 1) * FB + i] = so_l, so_r
             for limb in range(2):
                 for side in range(2):
                     foot = 2 * limb + side
@@ -1146,7 +1152,7 @@ def _evaluate_animal(b, t, travel, mirror, rest, frames, L, lat, pole, offs, sc,
                     targets[b, f, foot, 0], targets[b, f, foot, 1], targets[b, f, foot, 2] = tgt[0], tgt[1] + dy, tgt[2]
                     pivot[b, f, foot] = pv
                     r = I_FEET + NI * foot
-                    IN[(r) * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i] = tgt
+                    IN[r * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i] = tgt
                     IN[(r + 3) * FB + i], IN[(r + 4) * FB + i], IN[(r + 5) * FB + i] = alpha, beta, w
                     IN[(r + 6) * FB + i] = _carpus_strength(w, d, flat, k_in[side], k_out[side]) if limb == 1 else 0.0
         # The leg chains: the common case of every frame in one SIMD loop per leg, then the
@@ -1162,7 +1168,7 @@ def _evaluate_animal(b, t, travel, mirror, rest, frames, L, lat, pole, offs, sc,
             for i in range(n):
                 f = f0 + i
                 dy = D[i]
-                if CH[(0) * FB + i] == CH[(0) * FB + i]:
+                if CH[0 * FB + i] == CH[0 * FB + i]:
                     for k in range(5 + limb):
                         _putP(pos, P, b, f, i, HIND_IDX[side, k] if limb == 0 else FORE_IDX[side, k],
                               (CH[(3 * k) * FB + i], CH[(3 * k + 1) * FB + i], CH[(3 * k + 2) * FB + i]), dy)
@@ -1171,24 +1177,24 @@ def _evaluate_animal(b, t, travel, mirror, rest, frames, L, lat, pole, offs, sc,
                             Rw[FORE_IDX[side, 0], c, i] = CH[(18 + c) * FB + i]
                     reachable[b, f, foot] = True
                     continue
-                tgt = (IN[(r) * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
+                tgt = (IN[r * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
                 alpha, beta, w = IN[(r + 3) * FB + i], IN[(r + 4) * FB + i], IN[(r + 5) * FB + i]
                 if limb == 0:
-                    sac = (IN[(I_SAC) * FB + i], IN[(I_SAC + 1) * FB + i], IN[(I_SAC + 2) * FB + i])
-                    R_pe = (IN[(I_RPE) * FB + i], IN[(I_RPE + 1) * FB + i], IN[(I_RPE + 2) * FB + i], IN[(I_RPE + 3) * FB + i], IN[(I_RPE + 4) * FB + i],
-                            IN[(I_RPE + 5) * FB + i], IN[(I_RPE + 6) * FB + i], IN[(I_RPE + 7) * FB + i], IN[(I_RPE + 8) * FB + i])
+                    sac = (IN[I_SAC * FB + i], IN[(I_SAC + 1) * FB + i], IN[(I_SAC + 2) * FB + i])
+                    R_pe = _rows9(IN, I_RPE, i)
                     hip, knee, ankle, mtp, toe, _, ok, _ = _hind_at(b, side, sac, R_pe, tgt, alpha, beta, sc, L,
                                                                       lat, pole, offs, True, soft, w, d)
                     pts = (hip, knee, ankle, mtp, toe)
                     for k in range(5):
                         _putP(pos, P, b, f, i, HIND_IDX[side, k], pts[k], dy)
                 else:
-                    spine = (IN[(I_SP) * FB + i], IN[(I_SP + 1) * FB + i], IN[(I_SP + 2) * FB + i])
-                    ct, st = IN[(I_CT) * FB + i], IN[(I_ST) * FB + i]
+                    spine = (IN[I_SP * FB + i], IN[(I_SP + 1) * FB + i], IN[(I_SP + 2) * FB + i])
+                    ct, st = IN[I_CT * FB + i], IN[I_ST * FB + i]
                     R_tr = (1.0, 0.0, 0.0, 0.0, ct, -st, 0.0, st, ct)
-                    scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, IN[(I_SO + side) * FB + i],
-                                                                          tgt, alpha, beta, sc, L, lat, pole, offs,
-                                                                          True, soft, w, d, IN[(r + 6) * FB + i], True)
+                    so, lk = IN[(I_SO + side) * FB + i], IN[(r + 6) * FB + i]
+                    scap, sh, el, wr, mc, tp, _, R_scap, ok, _ = _fore_at(b, side, spine, R_tr, so, tgt, alpha, beta,
+                                                                          sc, L, lat, pole, offs, True, soft, w, d, lk,
+                                                                          True)
                     pts = (scap, sh, el, wr, mc, tp)
                     for k in range(6):
                         _putP(pos, P, b, f, i, FORE_IDX[side, k], pts[k], dy)
@@ -2135,7 +2141,8 @@ def _vsearch_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, p
                     if key == 1:
                         val[c] = 1.0 if ok else 0.0
                     else:
-                        val[c] = _contact_cost(b, limb, side, top, base, R_tr, tgt, be, sc, L, lat, offs) if ok else np.inf
+                        val[c] = (_contact_cost(b, limb, side, top, base, R_tr, tgt, be, sc, L, lat, offs) if ok
+                                  else np.inf)
             chosen = b0
             if key == 1:
                 for c in order:

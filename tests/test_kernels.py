@@ -279,16 +279,23 @@ def test_the_vectorised_probe_is_the_scalar_one(mirror):
             assert n0[:, 2:].sum() > 0  # and some not even then
 
 
+def _built_with_and_without(monkeypatch, switch, first_seed, n=60):
+    """Generators of the same n random animals with the generator's module flag ``switch`` on
+    (True) and off (False)."""
+    space = zm.morphology_space()
+    sks = [space.sample(first_seed + i, temperature=1.5) for i in range(n)]
+    ps = [walk_params(s)[0] for s in sks]
+    gens = {}
+    for on in (True, False):
+        monkeypatch.setattr(G, switch, on)
+        gens[on] = WalkGenerator(sks, ps, kernel="numba")
+    return gens
+
+
 def test_the_vectorised_probe_lowers_as_the_scalar_one(monkeypatch):
     """The whole fit with either probe: the same animals carried lower by the same amounts."""
-    space = zm.morphology_space()
-    sks = [space.sample(700 + i, temperature=1.5) for i in range(60)]
-    ps = [walk_params(s)[0] for s in sks]
-    res = {}
-    for vec in (True, False):
-        monkeypatch.setattr(G, "VECTOR_PROBE", vec)
-        gen = WalkGenerator(sks, ps, kernel="numba")
-        res[vec] = gen.lowered, gen.head_raised
+    gens = _built_with_and_without(monkeypatch, "VECTOR_PROBE", 700)
+    res = {on: (g.lowered, g.head_raised) for on, g in gens.items()}
     assert (res[True][0] > 0).sum() > 5
     np.testing.assert_allclose(res[True][0], res[False][0], atol=1e-12)
     np.testing.assert_allclose(res[True][1], res[False][1], atol=1e-12)
@@ -328,14 +335,8 @@ def test_the_vectorised_beta_search_chooses_the_scalar_searchs_keys(fit):
 
 
 def test_the_vectorised_beta_search_builds_the_scalar_ones_walk(monkeypatch):
-    space = zm.morphology_space()
-    sks = [space.sample(1700 + i, temperature=1.5) for i in range(60)]
-    ps = [walk_params(s)[0] for s in sks]
-    res = {}
-    for vec in (True, False):
-        monkeypatch.setattr(G, "VECTOR_SEARCH", vec)
-        gen = WalkGenerator(sks, ps, kernel="numba")
-        res[vec] = gen.lowered, {limb: gen._beta[limb].copy() for limb in ("hind", "fore")}
+    gens = _built_with_and_without(monkeypatch, "VECTOR_SEARCH", 1700)
+    res = {on: (g.lowered, g._beta) for on, g in gens.items()}
     np.testing.assert_array_equal(res[True][0], res[False][0])
     for limb in ("hind", "fore"):
         np.testing.assert_array_equal(res[True][1][limb], res[False][1][limb])

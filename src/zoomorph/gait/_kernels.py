@@ -996,10 +996,8 @@ def _hind_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs):
         pl = _mv(R_pe, p0)
         toe = (IN[r * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
         beta = IN[(r + 4) * FB + i]
-        sa, ca = _sincos(IN[(r + 3) * FB + i])
-        sb, cb = _sincos(beta)
-        mtp = _sub(toe, _mul((lt, s_t * ca, -s_t * sa), L3))
-        ankle = _sub(mtp, _mul((lm, s_m * cb, -s_m * sb), L2))
+        mtp = _bone_v(toe, IN[(r + 3) * FB + i], lt, s_t, L3)
+        ankle = _bone_v(mtp, beta, lm, s_m, L2)
         knee, end, d, wn = _ik_v(hip, ankle, L0, L1, pl)
         bend, seam = _unwrap_v(_atan2(-(end[2] - knee[2]), end[1] - knee[1]) - beta, ankle_rest)
         slow = ((d > hi_d) or (d < lo_d) or (wn <= 1e-6) or (sign * bend < BEND_MARGIN + GUARD_ANGLE)
@@ -1034,14 +1032,9 @@ def _fore_block(b, side, n, r, IN, CH, sc, L, lat, pole, offs):
         spine = (IN[I_SP * FB + i], IN[(I_SP + 1) * FB + i], IN[(I_SP + 2) * FB + i])
         scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + IN[(I_SO + side) * FB + i])))
         tip = (IN[r * FB + i], IN[(r + 1) * FB + i], IN[(r + 2) * FB + i])
-        sa, ca = _sincos(IN[(r + 3) * FB + i])
-        sb, cb = _sincos(IN[(r + 4) * FB + i])
-        mcp = _sub(tip, _mul((lf, s_f * ca, -s_f * sa), L4))
-        wrist = _sub(mcp, _mul((lm, s_m * cb, -s_m * sb), L3))
-        v = _mtv(R_tr, _sub(wrist, scap))
-        sp, cp = _sincos(-k_swing * (_atan2(-v[2], v[1]) - swing_rest))
-        R_scap = _mm(R_tr, (1.0, 0.0, 0.0, 0.0, cp, -sp, 0.0, sp, cp))
-        sh = _add(scap, _mv(R_scap, sv))
+        mcp = _bone_v(tip, IN[(r + 3) * FB + i], lf, s_f, L4)
+        wrist = _bone_v(mcp, IN[(r + 4) * FB + i], lm, s_m, L3)
+        v, R_scap, sh = _swing_v(R_tr, scap, wrist, k_swing, swing_rest, sv)
         el, en, d, wn = _ik_v(sh, wrist, L1, L2, _arm_pole(R_tr, v, pb, rest_cs))
         # the carpus lock's own test (_carpus_lock returns the chain unchanged where it fails)
         x1, x2 = _cross_yz(_sub(en, el), _sub(mcp, en)), _cross_yz(_sub(mcp, en), _sub(tip, mcp))
@@ -1896,29 +1889,12 @@ def _hind_soa(b, side, Q, m, eo, body, foot, res, rest, sc, L, lat, pole, offs):
             hip = _add((sac0x, sac0y, body[B_SACZ, p]), _mv(R_pe, oh))
             pl = _mv(R_pe, p0)
             toe = (foot[F_X, q], foot[F_Y, q], foot[F_Z, q])
-            sa, ca = _sincos(foot[F_AL, q])
-            sb, cb = _sincos(foot[F_BE, q])
-            mtp = _sub(toe, _mul((lt, s_t * ca, -s_t * sa), L3))
-            ankle = _sub(mtp, _mul((lm, s_m * cb, -s_m * sb), L2))
-            v = _sub(ankle, hip)
-            dd = _norm(v)
-            n_ = max(dd, EPS)
-            un = (v[0] / n_, v[1] / n_, v[2] / n_)
-            pu = _dot(pl, un)
-            wv = (pl[0] - pu * un[0], pl[1] - pu * un[1], pl[2] - pu * un[2])
-            wn = _norm(wv)
-            wv = _mul(wv, 1.0 / max(wn, EPS))
-            cos_a = min(max((L0 * L0 + dd * dd - L1 * L1) / max(2 * L0 * dd, EPS), -1.0), 1.0)
-            sin_a = math.sqrt(max(0.0, 1.0 - cos_a * cos_a))
-            knee = (hip[0] + L0 * (cos_a * un[0] + sin_a * wv[0]), hip[1] + L0 * (cos_a * un[1] + sin_a * wv[1]),
-                    hip[2] + L0 * (cos_a * un[2] + sin_a * wv[2]))
-            end = (hip[0] + dd * un[0], hip[1] + dd * un[1], hip[2] + dd * un[2])
-            tau = _atan2(-(end[2] - knee[2]), end[1] - knee[1])
-            a = ((tau - foot[F_BE, q]) - ankle_rest + np.pi) / TWO_PI  # _kernels._unwrap's argument, in turns
-            fr = a - np.floor(a)
-            bend = sign * (ankle_rest + fr * TWO_PI - np.pi)
-            slow = ((dd > hi_d) or (dd < lo_d) or (wn <= 1e-6) or (bend < BEND_MARGIN + GUARD_ANGLE)
-                    or (fr < GUARD_ANGLE) or (fr > 1.0 - GUARD_ANGLE))
+            mtp = _bone_v(toe, foot[F_AL, q], lt, s_t, L3)
+            ankle = _bone_v(mtp, foot[F_BE, q], lm, s_m, L2)
+            knee, end, dd, wn = _ik_v(hip, ankle, L0, L1, pl)
+            bend, seam = _unwrap_v(_atan2(-(end[2] - knee[2]), end[1] - knee[1]) - foot[F_BE, q], ankle_rest)
+            slow = ((dd > hi_d) or (dd < lo_d) or (wn <= 1e-6) or (sign * bend < BEND_MARGIN + GUARD_ANGLE)
+                    or (seam < GUARD_ANGLE))
             res[q] = np.nan if slow else _need(hip, ankle, lim)
 
 
@@ -1947,15 +1923,9 @@ def _fore_soa(b, side, Q, m, eo, body, foot, res, sc, L, lat, pole, offs):
             spine = (body[B_SPX, p], body[B_SPY, p], body[B_SPZ, p])
             scap = _add(spine, _mv(R_tr, (o[0], o[1], o[2] + body[so_row, p])))
             tip = (foot[F_X, q], foot[F_Y, q], foot[F_Z, q])
-            sa, ca = _sincos(foot[F_AL, q])
-            sb, cb = _sincos(foot[F_BE, q])
-            mcp = _sub(tip, _mul((lf, s_f * ca, -s_f * sa), L4))
-            wrist = _sub(mcp, _mul((lm, s_m * cb, -s_m * sb), L3))
-            v = _mtv(R_tr, _sub(wrist, scap))
-            phi = -k_swing * (_atan2(-v[2], v[1]) - swing_rest)
-            sp, cp = _sincos(phi)
-            R_scap = _mm(R_tr, (1.0, 0.0, 0.0, 0.0, cp, -sp, 0.0, sp, cp))
-            shoulder = _add(scap, _mv(R_scap, sv))
+            mcp = _bone_v(tip, foot[F_AL, q], lf, s_f, L4)
+            wrist = _bone_v(mcp, foot[F_BE, q], lm, s_m, L3)
+            _, _, shoulder = _swing_v(R_tr, scap, wrist, k_swing, swing_rest, sv)
             dd = _norm(_sub(wrist, shoulder))
             res[q] = np.nan if (dd > hi_d or dd < lo_d) else _need(shoulder, wrist, lim)
 
@@ -1988,6 +1958,25 @@ def _unwrap_v(turn, rest):
     a = (turn - rest + np.pi) / TWO_PI
     fr = a - np.floor(a)
     return rest + fr * TWO_PI - np.pi, min(fr, 1.0 - fr)
+
+
+@_jin
+def _bone_v(end, angle, lat, s, length):
+    """The joint a bone of ``length`` hangs ``end`` from, the bone at ``angle`` below horizontal
+    with lateral part lat (s = sqrt(1 - lat**2)): ``_sub(end, _mul(_dir(angle, lat), length))``
+    with the polynomial sine and cosine."""
+    sn, cs = _sincos(angle)
+    return _sub(end, _mul((lat, s * cs, -s * sn), length))
+
+
+@_jin
+def _swing_v(R_tr, scap, wrist, k_swing, swing_rest, sv):
+    """The scapula swing of _fore_chain for a wrist: the wrist from the scapula's top in the
+    thorax frame, the scapula's rotation and the shoulder."""
+    v = _mtv(R_tr, _sub(wrist, scap))
+    sp, cp = _sincos(-k_swing * (_atan2(-v[2], v[1]) - swing_rest))
+    R_scap = _mm(R_tr, (1.0, 0.0, 0.0, 0.0, cp, -sp, 0.0, sp, cp))
+    return v, R_scap, _add(scap, _mv(R_scap, sv))
 
 
 @_jin
@@ -2030,8 +2019,7 @@ def _keys_hind_v(b, side, key, C, cand, b0, hip, pl, mtp, tgt, sc, L, lat, val):
     lo_b, hi_b = math.radians(1), math.radians(179)
     for c in range(C):
         be = b0 + cand[c]
-        sb, cb = _sincos(be)
-        ankle = _sub(mtp, _mul((lm, s_m * cb, -s_m * sb), L2))
+        ankle = _bone_v(mtp, be, lm, s_m, L2)
         knee, end, d, wn = _ik_v(hip, ankle, L0, L1, pl)
         dist = _norm(_sub(end, hip))
         tk, s0 = _unwrap_v(_turn_v(_sub(knee, hip), _sub(end, knee)), rb0)
@@ -2069,12 +2057,8 @@ def _keys_fore_v(b, side, key, C, cand, b0, scap, R_tr, mcp, tgt, sc, L, lat, po
     fv = _sub(tgt, mcp)
     for c in range(C):
         be = b0 + cand[c]
-        sb, cb = _sincos(be)
-        wrist = _sub(mcp, _mul((lm, s_m * cb, -s_m * sb), L3))
-        v = _mtv(R_tr, _sub(wrist, scap))
-        sp, cp = _sincos(-k_swing * (_atan2(-v[2], v[1]) - swing_rest))
-        R_scap = _mm(R_tr, (1.0, 0.0, 0.0, 0.0, cp, -sp, 0.0, sp, cp))
-        sh = _add(scap, _mv(R_scap, sv))
+        wrist = _bone_v(mcp, be, lm, s_m, L3)
+        v, _, sh = _swing_v(R_tr, scap, wrist, k_swing, swing_rest, sv)
         el, wr, d, wn = _ik_v(sh, wrist, L1, L2, _arm_pole(R_tr, v, pb, rest_cs))
         dist = _norm(_sub(wr, sh))
         ts, s0 = _unwrap_v(_turn_v(_sub(sh, scap), _sub(el, sh)), rb2)

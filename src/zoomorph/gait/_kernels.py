@@ -1290,9 +1290,7 @@ def _probe_animal(b, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx
     for limb in range(2):
         for side in range(1 if mirrored else 2):
             for j in range(2 * EDGE_PHASES):
-                k = j % EDGE_PHASES + 1
-                w = d + k / (EDGE_PHASES * n) if j < EDGE_PHASES else 1.0 - k / (EDGE_PHASES * n)
-                u = np.mod(sc[b, PH_HL + 2 * limb + side] + w, 1.0)
+                u = np.mod(sc[b, PH_HL + 2 * limb + side] + _edge_w(d, j, n), 1.0)
                 sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx,
                                                                                  scc)
                 nd, x = _probe_foot(b, limb, side, u, sac, R_pe, spine, R_tr, so_l if side == 0 else so_r, sc, L, lat,
@@ -1302,6 +1300,14 @@ def _probe_animal(b, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, sx
                 else:
                     nf, hf = max(nf, nd), max(hf, x)
     return nh, nf, hh, hf, lo
+
+
+@_jit
+def _edge_w(d, j, n):
+    """The local phase of a foot's j-th extra look in the probe (j < EDGE_PHASES just after its
+    lift-off at duty factor d, then just before its touchdown; generator.edge_phases)."""
+    k = j % EDGE_PHASES + 1
+    return d + k / (EDGE_PHASES * n) if j < EDGE_PHASES else 1.0 - k / (EDGE_PHASES * n)
 
 
 @_jit
@@ -1396,10 +1402,8 @@ def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, po
     sides = 1 if _half_cycle(b, sc) else 2
     for side in range(sides):
         for key in range(2):
-            u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk[b, key], 1.0)
-            sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
-            so = so_l if side == 0 else so_r
-            tgt, _, _ = _target(b, limb, side, wk[b, key], sc, offs)
+            sac, spine, R_tr, R_pe, so, tgt = _key_pose(b, limb, side, wk[b, key], rest, sc, bx, bc, nx, nc, sx, scc,
+                                                        offs)
             al = alpha[b, key]
             chosen = beta0[b, key]
             if key == 1:
@@ -1410,24 +1414,43 @@ def _search_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, po
                         break
             else:
                 top, base = _contact_base(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, L, lat, offs)
-                for c in range(C):
-                    cost[c] = _contact_cost(b, limb, side, top, base, R_tr, tgt, beta0[b, key] + cand[c], sc, L, lat,
-                                            offs)
-                for _ in range(C):
-                    best, c = np.inf, -1
-                    for cc in range(C):
-                        if cost[cc] < best:
-                            best, c = cost[cc], cc
-                    if c < 0:
-                        break
-                    be = beta0[b, key] + cand[c]
-                    if _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
-                        chosen = be
-                        break
-                    cost[c] = np.inf
+                chosen = _contact_key(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, beta0[b, key], top, base,
+                                      cand, cost, sc, L, lat, pole, offs)
             out[b, side, key] = chosen
     if sides == 1:
         out[b, 1, 0], out[b, 1, 1] = out[b, 0, 0], out[b, 0, 1]
+
+
+@_jit
+def _key_pose(b, limb, side, wk, rest, sc, bx, bc, nx, nc, sx, scc, offs):
+    """The body and the tip target at a key (local phase wk of the foot limb, side):
+    sacrum, spine, R_trunk, R_pelvis, the side's scapula offset, the tip target."""
+    u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk, 1.0)
+    sac, spine, _, R_tr, R_pe, _, _, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
+    tgt, _, _ = _target(b, limb, side, wk, sc, offs)
+    return sac, spine, R_tr, R_pe, so_l if side == 0 else so_r, tgt
+
+
+@_jit
+def _contact_key(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, b0, top, base, cand, cost, sc, L, lat, pole, offs):
+    """The contact key's beta by the scalar search: every candidate priced from its foot
+    chain's end (:func:`_contact_cost`), the full checks in increasing cost (then index) until
+    one passes; b0 where none does. cost: (C,) scratch."""
+    C = cand.shape[0]
+    for c in range(C):
+        cost[c] = _contact_cost(b, limb, side, top, base, R_tr, tgt, b0 + cand[c], sc, L, lat, offs)
+    for _ in range(C):
+        best, c = np.inf, -1
+        for cc in range(C):
+            if cost[cc] < best:
+                best, c = cost[cc], cc
+        if c < 0:
+            break
+        be = b0 + cand[c]
+        if _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
+            return be
+        cost[c] = np.inf
+    return b0
 
 
 @_jit
@@ -1665,9 +1688,7 @@ def _vprobe_animal(b, n, mirror, rest, L, lat, pole, offs, sc, bx, bc, nx, nc, s
             base = m + 2 * E * (limb * se + side)
             ph = sc[b, PH_HL + 2 * limb + side]
             for j in range(2 * E):
-                kj = j % E + 1
-                w = d + kj / (E * n) if j < E else 1.0 - kj / (E * n)
-                x = ph + w
+                x = ph + _edge_w(d, j, n)
                 u[base + j] = x - np.floor(x)
     _body_soa(b, P, m, body, kk, rest, sc, bx, bc, nx, nc, sx, scc)
     lo = np.inf
@@ -2106,10 +2127,8 @@ def _vsearch_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, p
     sides = 1 if _half_cycle(b, sc) else 2
     for side in range(sides):
         for key in range(2):
-            u = np.mod(sc[b, PH_HL + 2 * limb + side] + wk[b, key], 1.0)
-            sac, spine, neck, R_tr, R_pe, R_neck, R_head, so_l, so_r = _body(b, u, rest, sc, bx, bc, nx, nc, sx, scc)
-            so = so_l if side == 0 else so_r
-            tgt, _, _ = _target(b, limb, side, wk[b, key], sc, offs)
+            sac, spine, R_tr, R_pe, so, tgt = _key_pose(b, limb, side, wk[b, key], rest, sc, bx, bc, nx, nc, sx, scc,
+                                                        offs)
             al = alpha[b, key]
             b0 = beta0[b, key]
             top, base = _contact_base(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, L, lat, offs)
@@ -2143,20 +2162,8 @@ def _vsearch_beta_animal(b, limb, wk, alpha, beta0, cand, order, rest, L, lat, p
                 if cb >= 0 and not (second - best <= 1e-9 * best):
                     chosen = b0 + cand[cb]
                 elif cb >= 0:  # two costs too close to tell apart here: the scalar search's order
-                    for c in range(C):
-                        cost[c] = _contact_cost(b, limb, side, top, base, R_tr, tgt, b0 + cand[c], sc, L, lat, offs)
-                    for _ in range(C):
-                        best, c = np.inf, -1
-                        for cc in range(C):
-                            if cost[cc] < best:
-                                best, c = cost[cc], cc
-                        if c < 0:
-                            break
-                        be = b0 + cand[c]
-                        if _feasible(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, be, sc, L, lat, pole, offs):
-                            chosen = be
-                            break
-                        cost[c] = np.inf
+                    chosen = _contact_key(b, limb, side, sac, R_pe, spine, R_tr, so, tgt, al, b0, top, base, cand,
+                                          cost, sc, L, lat, pole, offs)
             out[b, side, key] = chosen
     if sides == 1:
         out[b, 1, 0], out[b, 1, 1] = out[b, 0, 0], out[b, 0, 1]
